@@ -1,0 +1,30 @@
+cmake_minimum_required(VERSION 3.25)
+project(coverd VERSION 0.1.0 DESCRIPTION "Coverage robot daemon and metrics" LANGUAGES CXX)
+
+set(COVERD_SANITIZE "" CACHE STRING "Sanitizer build: address (ASan+UBSan), thread (TSan), or empty")
+set_property(CACHE COVERD_SANITIZE PROPERTY STRINGS "" address thread)
+option(COVERD_TESTS "Build the tests" ON)
+option(COVERD_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+
+include(cmake/coverd.cmake)
+
+add_subdirectory(config)
+add_subdirectory(khepera)
+add_subdirectory(emulator)
+add_subdirectory(daemon)
+
+if(COVERD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

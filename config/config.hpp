@@ -1,0 +1,69 @@
+#pragma once
+// The daemon's configuration (/etc/coverd/coverd.json, PRODUCT.md "Configuration"): one struct,
+// every field with its default and the JSON key that sets it. Unknown keys and values of the
+// wrong type are errors naming the key path.
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "config/robot_params.hpp"
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace coverd::config {
+
+enum class EmulatorClock { realtime, lockstep };
+
+struct SerialConfig {
+  std::string device = "emulator";  // serial.device: a tty path, or "emulator" (replay mode)
+  int baud = 38400;                 // serial.baud: 9600, 19200, 38400, 57600 or 115200
+  int timeout_ms = 100;             // serial.timeout_ms: one command's reply deadline
+  int retries = 3;                  // serial.retries: extra attempts after a failed command
+  int down_after_failures = 3;      // serial.down_after_failures: failed commands in a row
+  int backoff_min_ms = 100;         // serial.backoff_min_ms: first reconnect delay
+  int backoff_max_ms = 5000;        // serial.backoff_max_ms: reconnect delay cap
+};
+
+struct EmulatorConfig {
+  EmulatorClock clock = EmulatorClock::realtime;  // emulator.clock: "realtime" | "lockstep"
+  double speedup = 1.0;                           // emulator.speedup: > 0
+  int dt_ms = 10;                                 // emulator.dt_ms: lockstep step per H
+};
+
+struct CameraConfig {
+  std::string source = "sim";  // camera.source: "v4l2:/dev/videoN", "file:PATH", "sim", "none"
+  std::optional<std::array<std::array<double, 2>, 4>> corners;  // camera.corners (pixels)
+  std::array<int, 2> map_size{512, 512};                        // camera.map_size [W, H]
+  std::string reference;                                        // camera.reference (path)
+};
+
+struct ArenaConfig {
+  double width_m = 0.75;   // arena.width_m
+  double height_m = 0.75;  // arena.height_m
+};
+
+struct Config {
+  std::filesystem::path source;  // the file this was read from ("" for defaults)
+  SerialConfig serial;
+  std::string world;  // world: world file for replay mode ("" = the built-in paper tray)
+  EmulatorConfig emulator;
+  CameraConfig camera;
+  ArenaConfig arena;
+  RobotParams robot;                                     // robot.*
+  std::string control_socket = "/run/coverd/control.sock";  // control.socket
+  std::string records_dir = "/var/lib/coverd/runs";         // records.dir
+  std::string http_listen;                                  // http.listen ("" = off)
+};
+
+// Parse a configuration document; `source` names the file in messages. Throws InputError.
+Config parse_config(const nlohmann::json& doc, const std::string& source);
+// Read and parse a configuration file. Throws InputError.
+Config load_config(const std::filesystem::path& path);
+// Parse the "robot" object alone (shared by the config file and tools' --robot files).
+RobotParams parse_robot_params(const nlohmann::json& obj, const std::string& source,
+                               const std::string& key_prefix);
+
+}  // namespace coverd::config

@@ -1,0 +1,98 @@
+#pragma once
+// The emulated Khepera's body: motors, wheels, encoders, IR and ambient sensors, collisions with
+// the world. Pure model: time advances only through step(); randomness from the seed only.
+// Thread-bound (one owner at a time). The same model serves khepera-emu, replay mode and
+// `coverd sim`, so there is one physics.
+
+#include <array>
+#include <cstdint>
+#include <random>
+
+#include "config/robot_params.hpp"
+#include "config/world.hpp"
+#include "emulator/geometry.hpp"
+
+namespace coverd::emu {
+
+struct TruePose {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double theta_rad = 0.0;  // counter-clockwise from +x
+};
+
+// The emulated robot's physical model beyond RobotParams. Defaults are a plausible Khepera I;
+// khepera-emu's flags set them.
+struct EmulatorParams {
+  // Wheel acceleration in speed mode. The J profile's default acceleration, 64 units of
+  // (1/256 pulse)/(10 ms)^2, is 0.2 m/s^2 at 0.08 mm a pulse.
+  double accel_m_s2 = 0.2;
+  // --odometry-noise: relative error of the encoders. Each wheel gets a fixed scale error drawn
+  // from N(0, sigma) at start, plus a random walk of sigma * sqrt(0.01 m * travel) per step.
+  // 0 turns both off. Wheels always slip (encoders count, the body stays) against obstacles.
+  double odometry_noise = 0.0;
+  double ir_noise = 0.03;          // relative noise on each IR reading (sigma), plus a 0..6 floor
+  double ir_range_m = 0.05;        // beyond this an IR sensor reads only its noise floor
+  double ir_half_angle_deg = 15.0;  // half the width of the IR beam
+  int ir_rays = 5;                  // rays sampled across the beam
+  int ambient_dark = 500;           // ambient reading in the dark (higher = darker)
+  double ambient_light = 0.0;       // 0 dark .. 1 strong light (reading falls towards 50)
+  double max_step_s = 0.001;        // physics sub-step
+};
+
+// K command fields for one wheel.
+struct WheelStatus {
+  int on_target = 1;  // T: 1 when the position target is reached (speed mode: 0 while moving)
+  int mode = 0;       // M: 0 speed mode (D, P), 1 position mode (C), as KiKS does
+  int error = 0;      // E: speed mode: target - measured speed; position mode: target - position
+};
+
+class SimRobot {
+ public:
+  SimRobot(const config::World& world, const config::RobotParams& robot,
+           const EmulatorParams& params, std::uint64_t seed);
+
+  // --- commands, in protocol units ---
+  void set_speed(int left, int right);  // D: pulses per 10 ms, clamped to -127..127
+  void set_pwm(int left, int right);    // P: -255..255, open loop (255 ~ full speed)
+  void set_position_target(std::int32_t left, std::int32_t right);  // C, with the J profile
+  void set_profile(int max_speed_left, int acc_left, int max_speed_right, int acc_right);  // J
+  void set_counters(std::int32_t left, std::int32_t right);  // G
+  void reset();  // power-on: counters 0, motors stopped, default profile; the pose stays
+
+  // --- time ---
+  void step(double dt_s);  // advance the physics by dt_s, in sub-steps of max_step_s
+
+  // --- readings ---
+  std::array<std::int32_t, 2> counters() const;  // H: encoder counts, wrapping int32
+  std::array<int, 2> measured_speed();           // E: pulses per 10 ms, noisy
+  std::array<int, 8> proximity();                // N: 0..1023, noisy
+  std::array<int, 8> ambient();                  // O: 0..1023, noisy
+  std::array<WheelStatus, 2> status() const;     // K
+
+  // --- truth, for traces, tests and metrics ---
+  TruePose pose() const { return pose_; }
+  double time_s() const { return time_s_; }
+  bool in_contact() const { return in_contact_; }
+  int contacts() const { return contacts_; }  // how many times the body came into contact
+  double distance_m() const { return distance_m_; }  // true distance travelled by the centre
+  const WorldGeometry& geometry() const { return geometry_; }
+  const config::RobotParams& robot() const { return robot_; }
+  const EmulatorParams& params() const { return params_; }
+
+ private:
+  // implementation state is the implementer's choice
+  struct Wheel;
+  void sub_step(double dt_s);
+
+  WorldGeometry geometry_;
+  config::RobotParams robot_;
+  EmulatorParams params_;
+  std::mt19937_64 rng_;
+  TruePose pose_;
+  double time_s_ = 0.0;
+  bool in_contact_ = false;
+  int contacts_ = 0;
+  double distance_m_ = 0.0;
+};
+
+}  // namespace coverd::emu

@@ -1,0 +1,3 @@
+coverd_library(coverd_khepera
+  SOURCES codec.cpp
+  DEPS coverd_config)
