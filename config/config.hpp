@@ -5,13 +5,12 @@
 
 #include <array>
 #include <filesystem>
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "config/robot_params.hpp"
-
-#include <nlohmann/json_fwd.hpp>
 
 namespace coverd::config {
 
@@ -52,7 +51,7 @@ struct Config {
   EmulatorConfig emulator;
   CameraConfig camera;
   ArenaConfig arena;
-  RobotParams robot;                                     // robot.*
+  RobotParams robot;                                        // robot.*
   std::string control_socket = "/run/coverd/control.sock";  // control.socket
   std::string records_dir = "/var/lib/coverd/runs";         // records.dir
   std::string http_listen;                                  // http.listen ("" = off)

@@ -4,7 +4,6 @@
 // Every field names its key under "robot" in the configuration file.
 
 #include <array>
-
 #include <nlohmann/json_fwd.hpp>
 
 namespace coverd::config {
@@ -21,13 +20,13 @@ struct RobotParams {
   double mm_per_pulse = 0.08;   // robot.mm_per_pulse; the speed unit is one pulse per 10 ms
   // robot.ir_sensors: 8 x {x_m, y_m, theta_deg}, in the order of the N reply (Player's table).
   std::array<IrSensorPose, 8> ir_sensors{{{0.010, 0.024, 90.0},
-                                           {0.019, 0.017, 45.0},
-                                           {0.025, 0.006, 0.0},
-                                           {0.025, -0.006, 0.0},
-                                           {0.019, -0.017, -45.0},
-                                           {0.010, -0.024, -90.0},
-                                           {-0.024, -0.010, 180.0},
-                                           {-0.024, 0.010, 180.0}}};
+                                          {0.019, 0.017, 45.0},
+                                          {0.025, 0.006, 0.0},
+                                          {0.025, -0.006, 0.0},
+                                          {0.019, -0.017, -45.0},
+                                          {0.010, -0.024, -90.0},
+                                          {-0.024, -0.010, 180.0},
+                                          {-0.024, 0.010, 180.0}}};
 
   double radius_m() const { return diameter_m / 2.0; }
   // Wheel speed in m/s for one unit of the D command (1 pulse / 10 ms).

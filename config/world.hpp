@@ -5,11 +5,10 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 namespace coverd::config {
 
@@ -24,11 +23,11 @@ struct WorldPose {
 };
 
 struct World {
-  std::string name;             // "name", optional
-  double width_m = 0.0;         // "arena.width_m", > 0
-  double height_m = 0.0;        // "arena.height_m", > 0
+  std::string name;                // "name", optional
+  double width_m = 0.0;            // "arena.width_m", > 0
+  double height_m = 0.0;           // "arena.height_m", > 0
   std::vector<Polygon> obstacles;  // "obstacles": [{"rect": [x,y,w,h]} | {"polygon": [[x,y],...]}]
-  WorldPose start;              // "start"
+  WorldPose start;                 // "start"
 };
 
 // Parse and validate a world; `source` names the file in error messages. Throws InputError
