@@ -19,15 +19,15 @@ inline constexpr std::size_t kMaxLineLength = 255;
 
 enum class CodecError {
   ok = 0,
-  empty_line = 1,         // nothing but a terminator
-  line_too_long,          // more than kMaxLineLength characters before a terminator
-  not_a_command,          // first character is not an upper-case letter
-  command_not_found,      // the robot's "Command not found" reply
-  protocol_error,         // the robot's "z,..." reply
-  wrong_letter,           // a reply whose first letter is not the expected lower-case letter
-  bad_syntax,             // not letter(,signed-decimal)* : stray characters, empty field, '+'
-  wrong_field_count,      // the right letter with the wrong number of values
-  number_out_of_range,    // a value outside the range the reply or command allows
+  empty_line = 1,       // nothing but a terminator
+  line_too_long,        // more than kMaxLineLength characters before a terminator
+  not_a_command,        // first character is not an upper-case letter
+  command_not_found,    // the robot's "Command not found" reply
+  protocol_error,       // the robot's "z,..." reply
+  wrong_letter,         // a reply whose first letter is not the expected lower-case letter
+  bad_syntax,           // not letter(,signed-decimal)* : stray characters, empty field, '+'
+  wrong_field_count,    // the right letter with the wrong number of values
+  number_out_of_range,  // a value outside the range the reply or command allows
 };
 
 const std::error_category& codec_category();
@@ -82,7 +82,9 @@ struct ReplyShape {
 
 // Shapes of the replies the driver reads (khepera-protocol.md section 3).
 namespace reply {
-inline constexpr ReplyShape ack(char command) { return {command, 0, 0, 0}; }
+inline constexpr ReplyShape ack(char command) {
+  return {command, 0, 0, 0};
+}
 inline constexpr ReplyShape kEncoders{'H', 2, INT32_MIN, INT32_MAX};
 inline constexpr ReplyShape kSpeeds{'E', 2, -32768, 32767};
 inline constexpr ReplyShape kProximity{'N', 8, 0, 1023};
