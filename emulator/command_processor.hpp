@@ -5,10 +5,15 @@
 
 #include <array>
 #include <cstdint>
+#include <random>
 #include <string>
 #include <string_view>
 
 #include "emulator/sim_robot.hpp"
+
+namespace coverd::khepera {
+struct ParsedCommand;
+}
 
 namespace coverd::emu {
 
@@ -31,7 +36,10 @@ class CommandProcessor {
   std::array<bool, 2> leds() const { return leds_; }
 
  private:
+  std::string dispatch(const khepera::ParsedCommand& cmd);
+
   SimRobot& robot_;
+  std::minstd_rand rng_{0x4b48};  // A/D channel noise only
   std::array<bool, 2> leds_{};
   std::array<std::uint8_t, 64> bus_{};
   std::array<int, 3> speed_pid_{3800, 800, 100};

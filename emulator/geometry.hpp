@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "config/world.hpp"
+#include "emulator/segment_math.hpp"
 
 namespace coverd::emu {
 
@@ -26,7 +27,8 @@ class WorldGeometry {
   bool disc_fits(const Eigen::Vector2d& c, double r) const { return clearance(c) >= r; }
   // Distance along the unit direction `dir` from `origin` to the first wall or obstacle edge,
   // or max_m when nothing is hit within max_m.
-  double ray_distance(const Eigen::Vector2d& origin, const Eigen::Vector2d& dir, double max_m) const;
+  double ray_distance(const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
+                      double max_m) const;
   // True when p lies inside an obstacle polygon (on the boundary counts as inside).
   bool inside_obstacle(const Eigen::Vector2d& p) const;
 
@@ -34,8 +36,17 @@ class WorldGeometry {
   const config::World& world() const { return world_; }
 
  private:
+  struct Box {  // an obstacle's bounding box and its edges in data_
+    Eigen::Vector2d lo;
+    Eigen::Vector2d hi;
+    std::size_t first = 0;
+    std::size_t count = 0;
+  };
+
   config::World world_;
-  std::vector<Segment> segments_;  // 4 walls first, then every obstacle edge
+  std::vector<Segment> segments_;          // 4 walls first, then every obstacle edge
+  std::vector<detail::SegmentData> data_;  // segments_ in query form, same order
+  std::vector<Box> boxes_;                 // one per world_.obstacles[i]
 };
 
 }  // namespace coverd::emu

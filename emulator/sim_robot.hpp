@@ -11,6 +11,7 @@
 #include "config/robot_params.hpp"
 #include "config/world.hpp"
 #include "emulator/geometry.hpp"
+#include "emulator/ir_model.hpp"
 
 namespace coverd::emu {
 
@@ -30,8 +31,8 @@ struct EmulatorParams {
   // from N(0, sigma) at start, plus a random walk of sigma * sqrt(0.01 m * travel) per step.
   // 0 turns both off. Wheels always slip (encoders count, the body stays) against obstacles.
   double odometry_noise = 0.0;
-  double ir_noise = 0.03;          // relative noise on each IR reading (sigma), plus a 0..6 floor
-  double ir_range_m = 0.05;        // beyond this an IR sensor reads only its noise floor
+  double ir_noise = 0.03;           // relative noise on each IR reading (sigma), plus a 0..6 floor
+  double ir_range_m = 0.05;         // beyond this an IR sensor reads only its noise floor
   double ir_half_angle_deg = 15.0;  // half the width of the IR beam
   int ir_rays = 5;                  // rays sampled across the beam
   int ambient_dark = 500;           // ambient reading in the dark (higher = darker)
@@ -56,7 +57,7 @@ class SimRobot {
   void set_pwm(int left, int right);    // P: -255..255, open loop (255 ~ full speed)
   void set_position_target(std::int32_t left, std::int32_t right);  // C, with the J profile
   void set_profile(int max_speed_left, int acc_left, int max_speed_right, int acc_right);  // J
-  void set_counters(std::int32_t left, std::int32_t right);  // G
+  void set_counters(std::int32_t left, std::int32_t right);                                // G
   void reset();  // power-on: counters 0, motors stopped, default profile; the pose stays
 
   // --- time ---
@@ -73,21 +74,39 @@ class SimRobot {
   TruePose pose() const { return pose_; }
   double time_s() const { return time_s_; }
   bool in_contact() const { return in_contact_; }
-  int contacts() const { return contacts_; }  // how many times the body came into contact
+  int contacts() const { return contacts_; }         // how many times the body came into contact
   double distance_m() const { return distance_m_; }  // true distance travelled by the centre
   const WorldGeometry& geometry() const { return geometry_; }
   const config::RobotParams& robot() const { return robot_; }
   const EmulatorParams& params() const { return params_; }
 
  private:
-  // implementation state is the implementer's choice
-  struct Wheel;
+  struct Wheel {
+    bool position_mode = false;  // C; else speed mode (D, P)
+    double target_speed = 0.0;   // units (pulses / 10 ms), speed mode
+    double speed = 0.0;          // units, the motor's actual speed
+    std::int32_t target = 0;     // pulses, position mode
+    bool on_target = true;       // position mode: the target was reached
+    int max_speed = 20;          // J: units
+    int acc = 64;                // J: (1/256 pulse) / (10 ms)^2
+    std::uint32_t count = 0;     // encoder, wrapping
+    double frac = 0.0;           // fractional pulses not yet counted, [0, 1)
+    double scale_error = 0.0;    // ground travel / wheel travel - 1 (odometry noise)
+  };
   void sub_step(double dt_s);
+  double motor_pulses(Wheel& w, double dt_s);            // advances speed and encoder
+  double ground_travel(const Wheel& w, double wheel_m);  // metres the tyre moves the body
+  void translate(const Eigen::Vector2d& t);              // collision-limited move of the centre
 
   WorldGeometry geometry_;
   config::RobotParams robot_;
   EmulatorParams params_;
-  std::mt19937_64 rng_;
+  IrModel ir_;
+  std::mt19937_64 motion_rng_;  // odometry noise only, so sensor polling never changes motion
+  std::mt19937_64 sensor_rng_;  // IR, ambient and E noise
+  std::array<Wheel, 2> wheels_{};
+  double accel_units_s_ = 0.0;  // speed-mode ramp, units per second
+  double clearance_ = 0.0;      // a lower bound on the centre's clearance (exact near contact)
   TruePose pose_;
   double time_s_ = 0.0;
   bool in_contact_ = false;

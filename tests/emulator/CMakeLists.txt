@@ -1,1 +1,4 @@
-# tests for emulator: being written
+coverd_test(test_emulator
+  SOURCES test_geometry.cpp test_motion.cpp test_collision.cpp test_ir.cpp
+          test_command_processor.cpp
+  DEPS coverd_emulator)
