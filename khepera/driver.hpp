@@ -1,0 +1,141 @@
+#pragma once
+// The robot API over a byte link: lock-step commands with a deadline, bounded retries that
+// re-synchronise on wrong or missing replies, link-down detection and reconnection with
+// backoff. After every (re)connect the first command sent is D,0,0; an old motion command is
+// never replayed.
+//
+// Thread-bound: all calls on the executor's thread, and one operation at a time (the daemon's
+// control loop is the only caller). Expected failures are values (std::error_code), never
+// exceptions.
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "khepera/codec.hpp"
+#include "khepera/link.hpp"
+
+namespace coverd::khepera {
+
+struct DriverOptions {
+  std::chrono::milliseconds timeout{100};  // serial.timeout_ms; the line's byte time is added
+  int baud = 38400;                        // serial.baud, for the byte-time allowance
+  int retries = 3;                         // serial.retries: extra attempts per command
+  int down_after_failures = 3;             // serial.down_after_failures: failed commands in a row
+  std::chrono::milliseconds backoff_min{100};   // serial.backoff_min_ms
+  std::chrono::milliseconds backoff_max{5000};  // serial.backoff_max_ms
+  std::chrono::milliseconds drain_quiet{30};    // boot noise: silence that ends the drain
+  std::chrono::milliseconds drain_max{500};     // boot noise: longest drain
+  // Encoder steps above this (pulses, either wheel; 40 is 3.2 mm) are believed only when two
+  // fresh H readings bear them out: a garbled digit must not make the odometry jump.
+  std::int32_t confirm_step_pulses = 40;
+};
+
+enum class LinkState { down, up };
+
+struct DriverStats {
+  std::uint64_t commands = 0;       // commands completed successfully
+  std::uint64_t attempts = 0;       // lines written
+  std::uint64_t retries = 0;        // attempts after the first
+  std::uint64_t timeouts = 0;       // attempts with no reply in time
+  std::uint64_t stale_lines = 0;    // lines skipped: wrong letter, overlong, banner
+  std::uint64_t bad_replies = 0;    // right letter but unparsable, or an error reply
+  std::uint64_t failures = 0;       // commands that failed after all retries
+  std::uint64_t confirm_reads = 0;  // extra H reads to confirm a large encoder step
+  std::uint64_t rejected_encoder_reads = 0;
+  std::uint64_t resets_detected = 0;
+  std::uint64_t link_downs = 0;
+  std::uint64_t connects = 0;
+  std::uint64_t bytes_sent = 0;
+  std::uint64_t bytes_received = 0;
+};
+
+struct EncoderReading {
+  std::array<std::int32_t, 2> counts{};  // left, right
+  // The counters are not continuous with the previous reading (first reading, a reconnect,
+  // a robot reset): odometry must re-baseline instead of integrating the step.
+  bool discontinuity = false;
+};
+
+template <class T>
+struct Result {
+  std::error_code error;
+  T value{};
+  explicit operator bool() const { return !error; }
+};
+
+class Driver {
+ public:
+  using StateHandler = std::function<void(LinkState, const std::string& message)>;
+
+  Driver(asio::any_io_executor ex, std::unique_ptr<LinkOpener> opener, DriverOptions options);
+  ~Driver();
+  Driver(const Driver&) = delete;
+  Driver& operator=(const Driver&) = delete;
+
+  void on_state(StateHandler handler) { on_state_ = std::move(handler); }
+
+  // Opens the link now (no backoff wait), drains boot noise, sends D,0,0.
+  asio::awaitable<std::error_code> connect();
+  // Closes the link without a word to the robot (callers stop it first).
+  void close();
+
+  asio::awaitable<std::error_code> set_speed(int left, int right);  // D, clamped to +-127
+  asio::awaitable<Result<EncoderReading>> read_encoders();          // H
+  asio::awaitable<Result<std::array<int, 2>>> read_speeds();        // E
+  asio::awaitable<Result<std::array<int, 8>>> read_proximity();     // N
+  asio::awaitable<Result<std::array<int, 8>>> read_ambient();       // O
+  asio::awaitable<Result<Version>> read_version();                  // B
+  asio::awaitable<std::error_code> set_counters(std::int32_t left, std::int32_t right);  // G
+  asio::awaitable<std::error_code> set_led(int led, int action);  // L: 0 off, 1 on, 2 toggle
+
+  LinkState state() const { return state_; }
+  const DriverStats& stats() const { return stats_; }
+  const std::string& last_error() const { return last_error_; }
+
+ private:
+  asio::awaitable<std::error_code> ensure_up();
+  asio::awaitable<std::error_code> open_link();
+  asio::awaitable<std::error_code> transact(std::string_view command, const ReplyShape& shape,
+                                            std::span<std::int32_t> out,
+                                            std::string* raw_reply = nullptr);
+  asio::awaitable<std::error_code> attempt(std::string_view command, const ReplyShape& shape,
+                                           std::span<std::int32_t> out, std::string* raw_reply);
+  asio::awaitable<std::error_code> read_chunk(std::chrono::steady_clock::time_point deadline,
+                                              std::size_t& n);
+  asio::awaitable<std::error_code> read_line(std::chrono::steady_clock::time_point deadline,
+                                             LineFramer::Line& line);
+  asio::awaitable<std::error_code> drain(std::chrono::milliseconds quiet,
+                                         std::chrono::milliseconds max);
+  asio::awaitable<std::error_code> read_counts(std::array<std::int32_t, 2>& counts);
+  bool vouches(const std::array<std::int32_t, 2>& last,
+               const std::array<std::int32_t, 2>& candidate,
+               const std::array<std::int32_t, 2>& next) const;
+  void link_failed(std::error_code ec, const std::string& why);
+  std::chrono::milliseconds reply_allowance(std::size_t bytes) const;
+
+  asio::any_io_executor ex_;
+  std::unique_ptr<LinkOpener> opener_;
+  DriverOptions options_;
+  std::unique_ptr<ByteLink> link_;
+  LineFramer framer_;
+  asio::steady_timer timer_;
+  LinkState state_ = LinkState::down;
+  StateHandler on_state_;
+  DriverStats stats_;
+  std::string last_error_;
+  bool busy_ = false;
+  int consecutive_failures_ = 0;
+  std::chrono::milliseconds backoff_{0};
+  std::chrono::steady_clock::time_point next_connect_{};
+  bool reset_seen_ = false;         // the boot banner went by since the last H
+  bool counts_continuous_ = false;  // last_counts_ is a baseline for the next H
+  std::array<std::int32_t, 2> last_counts_{};
+  std::uint64_t read_generation_ = 0;  // guards the deadline timer against stale firings
+  std::array<char, 512> read_buffer_{};
+};
+
+}  // namespace coverd::khepera

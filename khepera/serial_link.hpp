@@ -1,0 +1,64 @@
+#pragma once
+// The production byte link: a tty (a real serial port or a pty slave) through Boost.Asio's
+// serial_port. Raw 8N2 at the configured baud, no flow control, O_NOCTTY, exclusive (TIOCEXCL
+// plus flock). Thread-bound to its executor.
+
+#include <boost/asio/posix/stream_descriptor.hpp>
+#include <boost/asio/serial_port.hpp>
+#include <string>
+
+#include "khepera/link.hpp"
+
+namespace coverd::khepera {
+
+// The baud rates the Khepera I/II accept (khepera-protocol.md section 1).
+bool is_supported_baud(int baud);
+
+class SerialLink final : public ByteLink {
+ public:
+  // Opens and configures `path`. On failure returns null and fills ec and detail.
+  static std::unique_ptr<SerialLink> open(const asio::any_io_executor& ex, const std::string& path,
+                                          int baud, std::error_code& ec, std::string& detail);
+  ~SerialLink() override;
+
+  asio::awaitable<std::size_t> read_some(std::span<char> buffer, std::error_code& ec) override;
+  asio::awaitable<void> write_all(std::string_view bytes, std::error_code& ec) override;
+  void cancel() override;
+  void close() override;
+  std::string describe() const override;
+
+ private:
+  SerialLink(asio::serial_port port, std::string path, int baud);
+  asio::serial_port port_;
+  std::string path_;
+  int baud_;
+};
+
+class SerialOpener final : public LinkOpener {
+ public:
+  SerialOpener(asio::any_io_executor ex, std::string path, int baud)
+      : ex_(std::move(ex)), path_(std::move(path)), baud_(baud) {}
+  std::unique_ptr<ByteLink> open(std::error_code& ec, std::string& detail) override {
+    return SerialLink::open(ex_, path_, baud_, ec, detail);
+  }
+  std::string describe() const override { return path_; }
+
+ private:
+  asio::any_io_executor ex_;
+  std::string path_;
+  int baud_;
+};
+
+// Who holds `path` open, as "pid 812 (minicom)", or "" when no other process is found.
+// Scans /proc/<pid>/fd; needs permission to read other users' fd tables to see them.
+std::string describe_holders(const std::string& path);
+
+// An in-memory link for unit tests: one end of a socketpair. The other end is returned as a
+// raw stream the test writes replies to and reads commands from.
+struct MemoryLinkPair {
+  std::unique_ptr<ByteLink> link;
+  asio::posix::stream_descriptor peer;
+};
+MemoryLinkPair make_memory_link_pair(const asio::any_io_executor& ex);
+
+}  // namespace coverd::khepera

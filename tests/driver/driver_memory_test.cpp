@@ -1,0 +1,230 @@
+// The driver against a scripted robot over in-memory links: framing, retries, resynchronisation,
+// link-down detection, reconnection and the encoder plausibility check, byte for byte.
+
+#include <gtest/gtest.h>
+
+#include <boost/asio/io_context.hpp>
+
+#include "khepera/driver.hpp"
+#include "scripted_robot.hpp"
+#include "support/run.hpp"
+
+namespace coverd::khepera {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::ScriptedRobot;
+
+DriverOptions fast_options() {
+  DriverOptions o;
+  o.timeout = 20ms;
+  o.drain_quiet = 5ms;
+  o.drain_max = 50ms;
+  o.backoff_min = 5ms;
+  o.backoff_max = 40ms;
+  return o;
+}
+
+// A well-behaved robot whose encoders read `counts`.
+struct GoodRobot {
+  std::array<std::int32_t, 2> counts{0, 0};
+  std::string operator()(const std::string& cmd) const {
+    if (cmd.empty()) return "";
+    switch (cmd[0]) {
+      case 'D':
+      case 'G':
+      case 'L':
+        return std::string(1, static_cast<char>(cmd[0] + 32)) + "\r\n";
+      case 'H':
+        return encode_reply('H', counts);
+      case 'N':
+        return "n,1,2,3,4,5,6,7,1023\r\n";
+      case 'B':
+        return "b,5.01,5.00\r\n";
+    }
+    return "Command not found\r\n";
+  }
+};
+
+struct DriverFixture : ::testing::Test {
+  boost::asio::io_context io;
+  std::shared_ptr<GoodRobot> good = std::make_shared<GoodRobot>();
+  std::function<std::string(const std::string&)> script = [this](const std::string& c) {
+    return (*good)(c);
+  };
+  ScriptedRobot robot{io, [this](const std::string& c) { return script(c); }};
+  Driver driver{io.get_executor(), robot.opener(), fast_options()};
+
+  std::error_code connect() { return testing::run(io, driver.connect()); }
+};
+
+TEST_F(DriverFixture, ConnectDrainsBootNoiseAndStopsTheMotorsFirst) {
+  robot.on_open = "ROM of minirobot KHEPERA\r\nSerial Communication Protocol\r\npartial gar";
+  ASSERT_FALSE(connect());
+  EXPECT_EQ(driver.state(), LinkState::up);
+  ASSERT_GE(robot.received.size(), 2u);
+  EXPECT_EQ(robot.received[0], "#open");
+  EXPECT_EQ(robot.received[1], "D,0,0");
+}
+
+TEST_F(DriverFixture, ReadsProximityAndVersion) {
+  ASSERT_FALSE(connect());
+  auto ir = testing::run(io, driver.read_proximity());
+  ASSERT_FALSE(ir.error);
+  EXPECT_EQ(ir.value[0], 1);
+  EXPECT_EQ(ir.value[7], 1023);
+  auto version = testing::run(io, driver.read_version());
+  ASSERT_FALSE(version.error) << version.error.message();
+  EXPECT_EQ(version.value.bios, "5.01");
+  EXPECT_EQ(version.value.protocol, "5.00");
+}
+
+TEST_F(DriverFixture, SkipsStaleLinesOfOtherLettersBeforeTheReply) {
+  ASSERT_FALSE(connect());
+  script = [this](const std::string& c) {
+    return c == "N" ? "h,5,5\r\nd\r\n" + (*good)(c) : (*good)(c);
+  };
+  auto ir = testing::run(io, driver.read_proximity());
+  ASSERT_FALSE(ir.error);
+  EXPECT_EQ(driver.stats().stale_lines, 2u);
+  EXPECT_EQ(driver.stats().retries, 0u);
+}
+
+TEST_F(DriverFixture, RetriesAfterSilenceAndAfterAGarbledReply) {
+  ASSERT_FALSE(connect());
+  int n = 0;
+  script = [&](const std::string& c) -> std::string {
+    if (c != "N") return (*good)(c);
+    ++n;
+    if (n == 1) return "";                       // dropped
+    if (n == 2) return "n,1,2,3,x,5,6,7,8\r\n";  // garbled
+    return (*good)(c);
+  };
+  auto ir = testing::run(io, driver.read_proximity());
+  ASSERT_FALSE(ir.error) << ir.error.message();
+  EXPECT_EQ(n, 3);
+  EXPECT_EQ(driver.stats().retries, 2u);
+  EXPECT_EQ(driver.stats().timeouts, 1u);
+  EXPECT_EQ(driver.stats().bad_replies, 1u);
+}
+
+TEST_F(DriverFixture, ReportsFailureAfterBoundedRetriesThenTheLinkGoesDown) {
+  ASSERT_FALSE(connect());
+  std::vector<std::pair<LinkState, std::string>> states;
+  driver.on_state([&](LinkState s, const std::string& m) { states.emplace_back(s, m); });
+  script = [this](const std::string& c) { return c == "N" ? std::string() : (*good)(c); };
+  const auto opts = fast_options();
+  for (int i = 0; i < opts.down_after_failures; ++i) {
+    auto ir = testing::run(io, driver.read_proximity());
+    EXPECT_EQ(ir.error, LinkError::timeout);
+  }
+  EXPECT_EQ(driver.stats().attempts - 1,
+            static_cast<std::uint64_t>(opts.down_after_failures * (opts.retries + 1)));
+  EXPECT_EQ(driver.state(), LinkState::down);
+  ASSERT_EQ(states.size(), 1u);
+  EXPECT_EQ(states[0].first, LinkState::down);
+  EXPECT_NE(states[0].second.find("in a row"), std::string::npos) << states[0].second;
+}
+
+TEST_F(DriverFixture, HangUpIsDetectedAndReconnectStartsWithAStop) {
+  ASSERT_FALSE(connect());
+  ASSERT_FALSE(testing::run(io, driver.set_speed(20, 20)));
+  std::vector<LinkState> states;
+  driver.on_state([&](LinkState s, const std::string&) { states.push_back(s); });
+  robot.hang_up();
+  auto lost = testing::run(io, driver.read_encoders());
+  EXPECT_EQ(lost.error, LinkError::down);
+  EXPECT_EQ(driver.state(), LinkState::down);
+  // The next command reconnects (after the backoff) and the robot first hears D,0,0.
+  auto again = testing::run(io, driver.read_encoders());
+  ASSERT_FALSE(again.error) << again.error.message();
+  EXPECT_TRUE(again.value.discontinuity);
+  ASSERT_EQ(states, (std::vector<LinkState>{LinkState::down, LinkState::up}));
+  const auto last_open = std::find(robot.received.rbegin(), robot.received.rend(), "#open");
+  ASSERT_NE(last_open, robot.received.rend());
+  EXPECT_EQ(*(last_open.base()), "D,0,0");
+  EXPECT_EQ(robot.opens, 2);
+}
+
+TEST_F(DriverFixture, ReconnectBacksOffWhileTheDeviceIsAbsent) {
+  ASSERT_FALSE(connect());
+  robot.hang_up();
+  robot.refuse_open = true;
+  (void)testing::run(io, driver.read_encoders());  // notices the hang-up
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 4; ++i) EXPECT_TRUE(testing::run(io, driver.read_encoders()).error);
+  const auto waited = std::chrono::steady_clock::now() - t0;
+  // 5 + 10 + 20 + 40 ms of backoff, at least.
+  EXPECT_GE(waited, 70ms);
+  robot.refuse_open = false;
+  EXPECT_FALSE(testing::run(io, driver.read_encoders()).error);
+  EXPECT_EQ(driver.state(), LinkState::up);
+}
+
+TEST_F(DriverFixture, ALargeEncoderStepIsBelievedOnlyWhenConfirmed) {
+  ASSERT_FALSE(connect());
+  good->counts = {1000, 1000};
+  auto first = testing::run(io, driver.read_encoders());
+  ASSERT_FALSE(first.error);
+  EXPECT_TRUE(first.value.discontinuity);  // first reading after connect: a baseline
+
+  // A corrupt reading (a digit changed) followed by the true one: the corrupt one is dropped.
+  int n = 0;
+  script = [&](const std::string& c) -> std::string {
+    if (c == "H" && n++ == 0) return "h,9000,1000\r\n";
+    return (*good)(c);
+  };
+  good->counts = {1010, 1010};
+  auto second = testing::run(io, driver.read_encoders());
+  ASSERT_FALSE(second.error);
+  EXPECT_FALSE(second.value.discontinuity);
+  EXPECT_EQ(second.value.counts, (std::array<std::int32_t, 2>{1010, 1010}));
+  EXPECT_EQ(driver.stats().rejected_encoder_reads, 1u);
+
+  // A genuine large step (two readings agree) is believed.
+  script = [this](const std::string& c) { return (*good)(c); };
+  good->counts = {5000, 5000};
+  auto third = testing::run(io, driver.read_encoders());
+  ASSERT_FALSE(third.error);
+  EXPECT_FALSE(third.value.discontinuity);
+  EXPECT_EQ(third.value.counts[0], 5000);
+  EXPECT_EQ(driver.stats().confirm_reads, 3u);  // one for the corrupt step, two for the true
+}
+
+TEST_F(DriverFixture, ARobotResetIsADiscontinuityNotAJump) {
+  ASSERT_FALSE(connect());
+  good->counts = {50000, 52000};
+  (void)testing::run(io, driver.read_encoders());
+  (void)testing::run(io, driver.read_encoders());
+  // The robot reboots: banner, then counters from zero.
+  int n = 0;
+  script = [&](const std::string& c) -> std::string {
+    if (c == "H" && n++ == 0) return "ROM of minirobot KHEPERA\r\n" + (*good)(c);
+    return (*good)(c);
+  };
+  good->counts = {3, 4};
+  auto after = testing::run(io, driver.read_encoders());
+  ASSERT_FALSE(after.error);
+  EXPECT_TRUE(after.value.discontinuity);
+  EXPECT_EQ(driver.stats().resets_detected, 1u);
+}
+
+TEST_F(DriverFixture, SpeedsAreClampedToTheProtocolRange) {
+  ASSERT_FALSE(connect());
+  ASSERT_FALSE(testing::run(io, driver.set_speed(500, -500)));
+  EXPECT_EQ(robot.received.back(), "D,127,-127");
+}
+
+TEST_F(DriverFixture, CommandNotFoundAndProtocolErrorsAreRetriedThenReported) {
+  ASSERT_FALSE(connect());
+  script = [this](const std::string& c) {
+    return c[0] == 'L' ? std::string("z,Protocol error\r\n") : (*good)(c);
+  };
+  const auto ec = testing::run(io, driver.set_led(0, 1));
+  EXPECT_EQ(ec, CodecError::protocol_error);
+  EXPECT_EQ(driver.stats().bad_replies, 4u);
+  EXPECT_EQ(driver.state(), LinkState::up);
+}
+
+}  // namespace
+}  // namespace coverd::khepera
