@@ -1,0 +1,168 @@
+// khepera-emu: a Khepera I on a pseudo-terminal, for tests, the demo and any Khepera software.
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/program_options.hpp>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <optional>
+
+#include "config/error.hpp"
+#include "config/world.hpp"
+#include "emulator/command_processor.hpp"
+#include "emulator/server.hpp"
+#include "emulator/trace.hpp"
+
+namespace po = boost::program_options;
+using namespace coverd;
+
+namespace {
+
+constexpr const char* kUsage =
+    "Usage: khepera-emu --world FILE --link PATH [options]\n"
+    "\n"
+    "Emulates a Khepera I robot in the tray described by a world file, answering its serial\n"
+    "protocol on a pseudo-terminal. PATH becomes a symlink to the terminal; open it as you\n"
+    "would /dev/ttyUSB0. Prints one JSON line {\"event\":\"ready\",\"tty\":..,\"link\":..} on\n"
+    "stdout when it accepts commands, then runs until SIGINT or SIGTERM. Logs go to stderr.\n"
+    "\n"
+    "Options";
+
+struct Options {
+  std::string world;
+  emu::ServerOptions server;
+  emu::EmulatorParams model;
+  std::string trace;
+};
+
+int usage_error(const std::string& message) {
+  std::cerr << "khepera-emu: " << message << "\nTry 'khepera-emu --help'.\n";
+  return 2;
+}
+
+// Returns an exit code when the program should end now.
+std::optional<int> parse(int argc, char** argv, Options& out) {
+  std::string clock = "realtime";
+  int dt_ms = 10;
+  std::vector<std::string> faults;
+  po::options_description desc(kUsage);
+  desc.add_options()("help,h", "print this help and exit")("version", "print the version and exit")(
+      "world", po::value(&out.world)->value_name("FILE"), "world file (JSON), required")(
+      "link", po::value(&out.server.link_path)->value_name("PATH"),
+      "symlink to create, pointing at the pty's slave, required")(
+      "clock", po::value(&clock)->value_name("MODE")->default_value("realtime"),
+      "lockstep: the simulation advances --dt-ms per H (position read), deterministic and as "
+      "fast as the client; realtime: it follows the wall clock times --speedup")(
+      "dt-ms", po::value(&dt_ms)->value_name("N")->default_value(10), "lockstep step per H, ms")(
+      "speedup", po::value(&out.server.speedup)->value_name("X")->default_value(1.0),
+      "realtime: simulated seconds per wall second")(
+      "baud", po::value(&out.server.baud)->value_name("N")->default_value(38400),
+      "realtime: delay commands and replies by their byte time on an 8N2 line (11 bits a "
+      "byte); 0 for no delay")("seed",
+                               po::value(&out.server.seed)->value_name("N")->default_value(1),
+                               "seed for sensor noise, odometry noise and faults")(
+      "trace", po::value(&out.trace)->value_name("FILE"),
+      "append the true pose as JSON Lines (t_s, x_m, y_m, theta_deg, left, right)")(
+      "odometry-noise",
+      po::value(&out.model.odometry_noise)->value_name("SIGMA")->default_value(0.0),
+      "relative encoder error: a fixed scale error per wheel ~N(0,SIGMA) and a random walk")(
+      "ir-noise", po::value(&out.model.ir_noise)->value_name("SIGMA")->default_value(0.03),
+      "relative noise of the IR proximity readings")(
+      "fault", po::value(&faults)->value_name("SPEC")->composing(),
+      "inject a fault, repeatable. SPEC is KIND=RATE[:ARG] (random, per reply; per byte for "
+      "garble) or KIND@SECONDS[:ARG] (once, at that simulated time). KIND: drop, garble, "
+      "delay (ARG ms, default 250), disconnect (ARG seconds away, default 1: the pty closes "
+      "and comes back under the same link), reset (the robot reboots: counters 0, motors off, "
+      "boot banner)");
+  po::variables_map vm;
+  try {
+    po::store(po::parse_command_line(argc, argv, desc), vm);
+    po::notify(vm);
+  } catch (const po::error& e) {
+    return usage_error(e.what());
+  }
+  if (vm.count("help")) {
+    std::cout << desc << '\n';
+    return 0;
+  }
+  if (vm.count("version")) {
+    std::cout << "khepera-emu " COVERD_VERSION "\n";
+    return 0;
+  }
+  if (out.world.empty()) return usage_error("--world FILE is required");
+  if (out.server.link_path.empty()) return usage_error("--link PATH is required");
+  if (clock == "lockstep")
+    out.server.clock = config::EmulatorClock::lockstep;
+  else if (clock != "realtime")
+    return usage_error("--clock must be lockstep or realtime, not '" + clock + "'");
+  if (dt_ms < 1 || dt_ms > 1000) return usage_error("--dt-ms must be within 1..1000");
+  out.server.dt_s = dt_ms / 1000.0;
+  if (!(out.server.speedup > 0.0)) return usage_error("--speedup must be > 0");
+  if (out.server.baud < 0) return usage_error("--baud must be >= 0");
+  if (out.model.odometry_noise < 0 || out.model.ir_noise < 0)
+    return usage_error("noise figures must be >= 0");
+  try {
+    for (const auto& spec : faults) out.server.faults.push_back(emu::parse_fault(spec));
+  } catch (const std::invalid_argument& e) {
+    return usage_error(std::string("--fault: ") + e.what());
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options options;
+  if (auto code = parse(argc, argv, options)) return *code;
+
+  config::World world;
+  try {
+    world = config::load_world(options.world);
+  } catch (const config::InputError& e) {
+    std::cerr << "khepera-emu: " << e.what() << '\n';
+    return 2;
+  }
+  std::unique_ptr<emu::TraceWriter> trace;
+  try {
+    if (!options.trace.empty()) trace = std::make_unique<emu::TraceWriter>(options.trace);
+  } catch (const std::system_error& e) {
+    std::cerr << "khepera-emu: " << e.what() << '\n';
+    return 1;
+  }
+
+  boost::asio::io_context io;
+  emu::SimRobot robot(world, config::RobotParams{}, options.model, options.server.seed);
+  emu::CommandProcessor processor(robot);
+  emu::PtyServer server(io.get_executor(), robot, processor, options.server);
+  if (trace) server.on_step = [&](const emu::SimRobot& r) { trace->write(r); };
+  server.on_event = [](const std::string& message) {
+    std::cerr << "khepera-emu: " << message << '\n';
+  };
+
+  std::string detail;
+  if (server.start(detail)) {
+    std::cerr << "khepera-emu: " << detail << '\n';
+    return 1;
+  }
+  std::printf("{\"event\":\"ready\",\"tty\":\"%s\",\"link\":\"%s\"}\n", server.tty().c_str(),
+              options.server.link_path.c_str());
+  std::fflush(stdout);
+
+  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code&, int) {
+    server.stop();
+    io.stop();
+  });
+  io.run();
+  if (trace) trace->flush();
+  const auto& f = server.fault_counts();
+  std::cerr << "khepera-emu: stopped after " << server.commands() << " commands, " << robot.time_s()
+            << " s simulated";
+  if (f.dropped + f.garbled_bytes + f.delayed + f.disconnects + f.resets > 0)
+    std::cerr << "; faults: " << f.dropped << " dropped, " << f.garbled_bytes << " garbled bytes, "
+              << f.delayed << " delayed, " << f.disconnects << " disconnects, " << f.resets
+              << " resets";
+  std::cerr << '\n';
+  return 0;
+}
