@@ -2,6 +2,7 @@
 # instead of directory-wide flags.
 add_library(coverd_options INTERFACE)
 target_compile_features(coverd_options INTERFACE cxx_std_20)
+target_compile_definitions(coverd_options INTERFACE COVERD_VERSION="${PROJECT_VERSION}")
 target_compile_options(coverd_options INTERFACE -Wall -Wextra -Werror -Wpedantic -Wshadow
                                                 -Wnon-virtual-dtor)
 

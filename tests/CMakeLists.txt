@@ -15,3 +15,8 @@ endfunction()
 add_subdirectory(config)
 add_subdirectory(codec)
 add_subdirectory(emulator)
+add_subdirectory(driver)
+
+if(COVERD_FUZZ)
+  add_subdirectory(fuzz)
+endif()

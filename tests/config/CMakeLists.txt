@@ -1,1 +1,3 @@
-# tests for config: being written
+coverd_test(test_config
+  SOURCES test_json_reader.cpp test_world.cpp test_config.cpp
+  DEPS coverd_config)

@@ -1,0 +1,31 @@
+#include "daemon/cli.hpp"
+
+#include <iostream>
+
+namespace coverd::cli {
+
+int usage_error(const std::string& command, const std::string& message) {
+  std::cerr << "coverd " << command << ": " << message << "\nTry 'coverd " << command
+            << " --help'.\n";
+  return kBadInput;
+}
+
+std::optional<int> parse_options(const std::string& command, const std::string& usage,
+                                 boost::program_options::options_description& desc, int argc,
+                                 char** argv, boost::program_options::variables_map& vm) {
+  namespace po = boost::program_options;
+  desc.add_options()("help,h", "print this help and exit");
+  try {
+    po::store(po::command_line_parser(argc, argv).options(desc).run(), vm);
+    if (vm.count("help")) {
+      std::cout << usage << "\n\n" << desc << '\n';
+      return kOk;
+    }
+    po::notify(vm);
+  } catch (const po::error& e) {
+    return usage_error(command, e.what());
+  }
+  return std::nullopt;
+}
+
+}  // namespace coverd::cli

@@ -1,0 +1,44 @@
+// coverd: the coverage robot's daemon and its offline tools. A thin dispatcher.
+
+#include <cstring>
+#include <iostream>
+#include <string_view>
+
+#include "daemon/cli.hpp"
+#include "daemon/tools.hpp"
+
+namespace {
+
+constexpr const char* kHelp =
+    "Usage: coverd COMMAND [options]\n"
+    "\n"
+    "Runs a Khepera coverage robot and measures how well it covered.\n"
+    "\n"
+    "Commands:\n"
+    "  drive        check a robot link: connect, drive a small square on odometry, stop\n"
+    "  bench link   control-cycle rate over the robot link next to the line's limit\n"
+    "\n"
+    "'coverd COMMAND --help' describes each command. Exit status: 0 success, 1 runtime\n"
+    "failure, 2 bad usage or bad input file. Logs go to stderr.\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace coverd;
+  const std::string_view command = argc > 1 ? argv[1] : "";
+  if (command == "--help" || command == "-h" || command == "help") {
+    std::cout << kHelp;
+    return cli::kOk;
+  }
+  if (command == "--version") {
+    std::cout << "coverd " COVERD_VERSION "\n";
+    return cli::kOk;
+  }
+  if (command == "drive") return daemon::run_drive(argc - 1, argv + 1);
+  if (command == "bench") return daemon::run_bench(argc - 1, argv + 1);
+  std::cerr << (command.empty() ? std::string("coverd: a command is required")
+                                : "coverd: unknown command '" + std::string(command) + "'")
+            << "\n\n"
+            << kHelp;
+  return cli::kBadInput;
+}

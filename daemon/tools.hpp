@@ -1,0 +1,10 @@
+#pragma once
+// The coverd subcommands, each a function of (argc, argv) after the subcommand's own words,
+// returning the exit code.
+
+namespace coverd::daemon {
+
+int run_drive(int argc, char** argv);
+int run_bench(int argc, char** argv);
+
+}  // namespace coverd::daemon
