@@ -60,11 +60,11 @@ asio::awaitable<LinkFigures> cycles(khepera::Driver& driver, double seconds) {
 int bench_link(int argc, char** argv) {
   DeviceOptions device;
   double seconds = 10.0;
-  po::options_description desc("Options");
+  po::options_description desc("Options", 100, 50);
   desc.add_options()("device", po::value(&device.device)->default_value("emulator"),
                      "serial device or khepera-emu link; 'emulator' for the built-in one")(
       "baud", po::value(&device.baud)->default_value(38400), "line speed")(
-      "seconds", po::value(&seconds)->default_value(10.0), "how long to run")(
+      "seconds", po::value(&seconds)->default_value(10.0, "10"), "how long to run, seconds")(
       "json", "print the figures as one JSON object");
   po::variables_map vm;
   if (auto code = cli::parse_options("bench link", kUsage, desc, argc, argv, vm)) return *code;

@@ -113,7 +113,7 @@ asio::awaitable<int> drive(khepera::Driver& driver, RobotDevice& device, const D
 
 int run_drive(int argc, char** argv) {
   DriveOptions o;
-  po::options_description desc("Options");
+  po::options_description desc("Options", 100, 50);
   desc.add_options()("device", po::value(&o.device.device)->default_value("emulator"),
                      "serial device or khepera-emu link; 'emulator' for the built-in one")(
       "baud", po::value(&o.device.baud)->default_value(38400), "serial speed")(
@@ -121,8 +121,8 @@ int run_drive(int argc, char** argv) {
       "built-in emulator: world file (default: the paper's tray)")(
       "clock", po::value(&o.clock)->default_value("realtime"),
       "built-in emulator: realtime or lockstep")(
-      "speedup", po::value(&o.device.emulator.speedup)->default_value(1.0),
-      "built-in emulator: realtime speed-up")("side-m", po::value(&o.side_m)->default_value(0.10),
+      "speedup", po::value(&o.device.emulator.speedup)->default_value(1.0, "1"),
+      "built-in emulator: realtime speed-up")("side-m", po::value(&o.side_m)->default_value(0.10, "0.10"),
                                               "side of the square, metres")(
       "speed", po::value(&o.speed)->default_value(10), "cruise speed, units of 8 mm/s (1..127)")(
       "laps", po::value(&o.laps)->default_value(1), "how many squares");

@@ -46,7 +46,7 @@ std::optional<int> parse(int argc, char** argv, Options& out) {
   std::string clock = "realtime";
   int dt_ms = 10;
   std::vector<std::string> faults;
-  po::options_description desc(kUsage);
+  po::options_description desc(kUsage, 100, 50);
   desc.add_options()("help,h", "print this help and exit")("version", "print the version and exit")(
       "world", po::value(&out.world)->value_name("FILE"), "world file (JSON), required")(
       "link", po::value(&out.server.link_path)->value_name("PATH"),
@@ -67,7 +67,7 @@ std::optional<int> parse(int argc, char** argv, Options& out) {
       "odometry-noise",
       po::value(&out.model.odometry_noise)->value_name("SIGMA")->default_value(0.0),
       "relative encoder error: a fixed scale error per wheel ~N(0,SIGMA) and a random walk")(
-      "ir-noise", po::value(&out.model.ir_noise)->value_name("SIGMA")->default_value(0.03),
+      "ir-noise", po::value(&out.model.ir_noise)->value_name("SIGMA")->default_value(0.03, "0.03"),
       "relative noise of the IR proximity readings")(
       "fault", po::value(&faults)->value_name("SPEC")->composing(),
       "inject a fault, repeatable. SPEC is KIND=RATE[:ARG] (random, per reply; per byte for "
@@ -94,7 +94,9 @@ std::optional<int> parse(int argc, char** argv, Options& out) {
   if (out.server.link_path.empty()) return usage_error("--link PATH is required");
   if (clock == "lockstep")
     out.server.clock = config::EmulatorClock::lockstep;
-  else if (clock != "realtime")
+  else if (clock == "realtime")
+    out.server.clock = config::EmulatorClock::realtime;
+  else
     return usage_error("--clock must be lockstep or realtime, not '" + clock + "'");
   if (dt_ms < 1 || dt_ms > 1000) return usage_error("--dt-ms must be within 1..1000");
   out.server.dt_s = dt_ms / 1000.0;

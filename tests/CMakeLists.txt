@@ -16,6 +16,7 @@ add_subdirectory(config)
 add_subdirectory(codec)
 add_subdirectory(emulator)
 add_subdirectory(driver)
+add_subdirectory(programs)
 
 if(COVERD_FUZZ)
   add_subdirectory(fuzz)

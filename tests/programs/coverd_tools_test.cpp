@@ -1,0 +1,62 @@
+// coverd's tools as a user meets them: usage, errors and exit codes, a drive, the benchmark.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "support/process.hpp"
+
+namespace coverd {
+namespace {
+
+const std::string kCoverd = COVERD_BINARY_DIR "/coverd";
+
+TEST(CoverdTools, HelpVersionAndUnknownCommands) {
+  auto help = testing::run({kCoverd, "--help"});
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.out.find("drive"), std::string::npos);
+  EXPECT_EQ(testing::run({kCoverd, "--version"}).code, 0);
+  auto unknown = testing::run({kCoverd, "fly"});
+  EXPECT_EQ(unknown.code, 2);
+  EXPECT_NE(unknown.err.find("unknown command 'fly'"), std::string::npos);
+  EXPECT_EQ(testing::run({kCoverd}).code, 2);
+  EXPECT_EQ(testing::run({kCoverd, "drive", "--help"}).code, 0);
+  EXPECT_EQ(testing::run({kCoverd, "bench", "nothing"}).code, 2);
+}
+
+TEST(CoverdTools, DriveRejectsBadOptionsAndBadWorlds) {
+  EXPECT_EQ(testing::run({kCoverd, "drive", "--speed", "500"}).code, 2);
+  EXPECT_EQ(testing::run({kCoverd, "drive", "--clock", "warp"}).code, 2);
+  EXPECT_EQ(testing::run({kCoverd, "drive", "--side-m", "abc"}).code, 2);
+  auto missing = testing::run({kCoverd, "drive", "--world", "/nonexistent/w.json"});
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.err.find("/nonexistent/w.json"), std::string::npos) << missing.err;
+}
+
+TEST(CoverdTools, DriveOnAMissingDeviceFailsWithTheReason) {
+  auto r = testing::run({kCoverd, "drive", "--device", "/dev/ttyNOPE9"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("/dev/ttyNOPE9"), std::string::npos) << r.err;
+}
+
+TEST(CoverdTools, DriveASquareOnTheBuiltInEmulator) {
+  auto r = testing::run({kCoverd, "drive", "--clock", "lockstep"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("BIOS 5.01"), std::string::npos);
+  EXPECT_NE(r.out.find("truth:"), std::string::npos);
+}
+
+TEST(CoverdTools, BenchLinkPrintsItsFiguresAsJson) {
+  auto r = testing::run({kCoverd, "bench", "link", "--seconds", "1", "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j["cycles"].get<int>(), 10);
+  EXPECT_GT(j["line_limit_hz"].get<double>(), 0.0);
+  // At 38400 baud a D/H/N cycle is about 50 bytes: ~70 Hz is the line's limit.
+  EXPECT_LT(j["cycle_hz"].get<double>(), j["line_limit_hz"].get<double>() * 1.02);
+}
+
+}  // namespace
+}  // namespace coverd
