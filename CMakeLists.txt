@@ -24,6 +24,10 @@ add_subdirectory(khepera)
 add_subdirectory(emulator)
 add_subdirectory(daemon)
 
+include(GNUInstallDirs)
+install(DIRECTORY worlds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/coverd/worlds FILES_MATCHING PATTERN "*.json")
+install(FILES docs/khepera-protocol.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
 if(COVERD_TESTS)
   enable_testing()
   add_subdirectory(tests)

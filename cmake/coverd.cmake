@@ -14,7 +14,12 @@ elseif(NOT COVERD_SANITIZE STREQUAL "")
   message(FATAL_ERROR "COVERD_SANITIZE must be address, thread or empty, not '${COVERD_SANITIZE}'")
 endif()
 if(_coverd_san)
-  target_compile_options(coverd_options INTERFACE ${_coverd_san})
+  # GCC's -Wmismatched-new-delete misfires on Boost.Asio's awaitable frame allocator once the
+  # sanitizer builds inline it differently (operator new/delete are a matching class pair).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    list(APPEND _coverd_san_warn -Wno-mismatched-new-delete)
+  endif()
+  target_compile_options(coverd_options INTERFACE ${_coverd_san} ${_coverd_san_warn})
   target_link_options(coverd_options INTERFACE ${_coverd_san})
 endif()
 

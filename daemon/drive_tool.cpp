@@ -122,8 +122,8 @@ int run_drive(int argc, char** argv) {
       "clock", po::value(&o.clock)->default_value("realtime"),
       "built-in emulator: realtime or lockstep")(
       "speedup", po::value(&o.device.emulator.speedup)->default_value(1.0, "1"),
-      "built-in emulator: realtime speed-up")("side-m", po::value(&o.side_m)->default_value(0.10, "0.10"),
-                                              "side of the square, metres")(
+      "built-in emulator: realtime speed-up")(
+      "side-m", po::value(&o.side_m)->default_value(0.10, "0.10"), "side of the square, metres")(
       "speed", po::value(&o.speed)->default_value(10), "cruise speed, units of 8 mm/s (1..127)")(
       "laps", po::value(&o.laps)->default_value(1), "how many squares");
   po::variables_map vm;

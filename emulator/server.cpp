@@ -16,14 +16,14 @@ bool is_canceled(const boost::system::error_code& ec) {
 
 PtyServer::PtyServer(asio::any_io_executor ex, SimRobot& robot, CommandProcessor& processor,
                      ServerOptions options)
-    : ex_(ex),
+    : ex_(std::move(ex)),
       robot_(robot),
       processor_(processor),
       options_(std::move(options)),
       faults_(options_.faults, options_.seed),
-      master_(ex),
-      sleep_timer_(ex),
-      tick_timer_(ex) {}
+      master_(ex_),
+      sleep_timer_(ex_),
+      tick_timer_(ex_) {}
 
 PtyServer::~PtyServer() {
   *alive_ = false;

@@ -30,6 +30,7 @@ enum class CodecError {
   number_out_of_range,  // a value outside the range the reply or command allows
 };
 
+// Success is an error code equal to CodecError::ok: false in a boolean test.
 const std::error_category& codec_category();
 std::error_code make_error_code(CodecError e);
 

@@ -29,7 +29,7 @@ struct BusyGuard {
 }  // namespace
 
 Driver::Driver(asio::any_io_executor ex, std::unique_ptr<LinkOpener> opener, DriverOptions options)
-    : ex_(ex), opener_(std::move(opener)), options_(options), timer_(ex) {}
+    : ex_(std::move(ex)), opener_(std::move(opener)), options_(options), timer_(ex_) {}
 
 Driver::~Driver() {
   close();

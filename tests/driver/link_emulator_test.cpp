@@ -273,3 +273,42 @@ TEST(LinkEmulator, RealtimeLineTimingFollowsTheBaudRate) {
 
 }  // namespace
 }  // namespace coverd
+
+namespace coverd {
+namespace {
+
+TEST(LinkEmulator, TheWholeRobotApiAnswers) {
+  auto setup = lockstep_setup(0.30, 0.30, 0.0);
+  Rig rig(setup);
+  rig.start();
+  auto& d = *rig.driver;
+  auto api = [&]() -> asio::awaitable<int> {
+    auto ambient = co_await d.read_ambient();
+    EXPECT_FALSE(ambient.error);
+    for (int v : ambient.value) EXPECT_NEAR(v, 500, 60);  // dark tray
+
+    EXPECT_FALSE(co_await d.set_speed(20, -20));
+    for (int i = 0; i < 120; ++i) co_await d.read_encoders();  // 1.2 s: past the 0.8 s ramp
+    auto speeds = co_await d.read_speeds();
+    EXPECT_FALSE(speeds.error);
+    EXPECT_NEAR(speeds.value[0], 20, 1);
+    EXPECT_NEAR(speeds.value[1], -20, 1);
+    EXPECT_FALSE(co_await d.set_speed(0, 0));
+
+    EXPECT_FALSE(co_await d.set_counters(1000, -1000));
+    auto enc = co_await d.read_encoders();
+    EXPECT_FALSE(enc.error);
+    EXPECT_TRUE(enc.value.discontinuity) << "counters set: odometry must re-baseline";
+    EXPECT_NEAR(enc.value.counts[0], 1000, 200);
+    EXPECT_NEAR(enc.value.counts[1], -1000, 200);
+
+    EXPECT_FALSE(co_await d.set_led(1, 1));
+    EXPECT_FALSE(co_await d.set_led(0, 2));
+    co_return 0;
+  };
+  testing::run(rig.io, api());
+  EXPECT_EQ(rig.driver->stats().failures, 0u);
+}
+
+}  // namespace
+}  // namespace coverd
