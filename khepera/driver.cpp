@@ -346,42 +346,27 @@ asio::awaitable<Result<EncoderReading>> Driver::read_encoders() {
   co_return result;
 }
 
-asio::awaitable<Result<std::array<int, 2>>> Driver::read_speeds() {
+template <std::size_t N>
+asio::awaitable<Result<std::array<int, N>>> Driver::read_values(const ReplyShape& shape) {
   BusyGuard guard(busy_);
-  static const std::string command = encode_command('E');
-  std::array<std::int32_t, 2> raw{};
-  Result<std::array<int, 2>> result;
-  result.error = co_await transact(command, reply::kSpeeds, raw);
-  result.value = {raw[0], raw[1]};
+  const std::string command = encode_command(shape.command);
+  std::array<std::int32_t, N> raw{};
+  Result<std::array<int, N>> result;
+  result.error = co_await transact(command, shape, raw);
+  std::copy(raw.begin(), raw.end(), result.value.begin());
   co_return result;
 }
 
-namespace {
-std::array<int, 8> to_ints(const std::array<std::int32_t, 8>& raw) {
-  std::array<int, 8> out{};
-  std::copy(raw.begin(), raw.end(), out.begin());
-  return out;
+asio::awaitable<Result<std::array<int, 2>>> Driver::read_speeds() {
+  return read_values<2>(reply::kSpeeds);
 }
-}  // namespace
 
 asio::awaitable<Result<std::array<int, 8>>> Driver::read_proximity() {
-  BusyGuard guard(busy_);
-  static const std::string command = encode_command('N');
-  std::array<std::int32_t, 8> raw{};
-  Result<std::array<int, 8>> result;
-  result.error = co_await transact(command, reply::kProximity, raw);
-  result.value = to_ints(raw);
-  co_return result;
+  return read_values<8>(reply::kProximity);
 }
 
 asio::awaitable<Result<std::array<int, 8>>> Driver::read_ambient() {
-  BusyGuard guard(busy_);
-  static const std::string command = encode_command('O');
-  std::array<std::int32_t, 8> raw{};
-  Result<std::array<int, 8>> result;
-  result.error = co_await transact(command, reply::kAmbient, raw);
-  result.value = to_ints(raw);
-  co_return result;
+  return read_values<8>(reply::kAmbient);
 }
 
 asio::awaitable<Result<Version>> Driver::read_version() {

@@ -111,6 +111,8 @@ class Driver {
   asio::awaitable<std::error_code> drain(std::chrono::milliseconds quiet,
                                          std::chrono::milliseconds max);
   asio::awaitable<std::error_code> read_counts(std::array<std::int32_t, 2>& counts);
+  template <std::size_t N>
+  asio::awaitable<Result<std::array<int, N>>> read_values(const ReplyShape& shape);
   bool vouches(const std::array<std::int32_t, 2>& last,
                const std::array<std::int32_t, 2>& candidate,
                const std::array<std::int32_t, 2>& next) const;
