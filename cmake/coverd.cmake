@@ -18,6 +18,11 @@ if(_coverd_san)
   # sanitizer builds inline it differently (operator new/delete are a matching class pair).
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     list(APPEND _coverd_san_warn -Wno-mismatched-new-delete)
+    # GCC 12's -Wtsan: TSan does not model the std::atomic_thread_fence in Boost.Asio's
+    # std_fenced_block; Asio's cross-thread hand-offs go through its scheduler's mutex anyway.
+    if(COVERD_SANITIZE STREQUAL "thread")
+      list(APPEND _coverd_san_warn -Wno-tsan)
+    endif()
   endif()
   target_compile_options(coverd_options INTERFACE ${_coverd_san} ${_coverd_san_warn})
   target_link_options(coverd_options INTERFACE ${_coverd_san})

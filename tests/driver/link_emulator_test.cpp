@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <cmath>
 #include <filesystem>
@@ -100,9 +101,10 @@ TEST(LinkEmulator, DrivingAtAWallRaisesTheFrontSensorsAndNeverCrossesIt) {
   auto setup = lockstep_setup(0.55, 0.40, 0.0);  // facing the wall at x = 0.75
   Rig rig(setup);
   const double radius = config::RobotParams{}.radius_m();
-  double max_x = 0.0;
+  // Written on the emulator's thread, read on this one: atomic (the pty is no synchronisation).
+  std::atomic<double> max_x = 0.0;
   rig.emulator.observer = [&](const emu::SimRobot& robot) {
-    max_x = std::max(max_x, robot.pose().x_m);
+    max_x.store(std::max(max_x.load(), robot.pose().x_m));  // the one writer
   };
   rig.start();
   auto odometry = rig.odometry();
@@ -117,7 +119,7 @@ TEST(LinkEmulator, DrivingAtAWallRaisesTheFrontSensorsAndNeverCrossesIt) {
   // Odometry keeps counting while the wheels slip at the wall, so ask for more than the room.
   ASSERT_FALSE(testing::run(rig.io, khepera::drive_straight(*rig.driver, odometry, 0.20, moves)));
   ASSERT_GT(front.size(), 50u);
-  EXPECT_LE(max_x, 0.75 - radius + 1e-6);
+  EXPECT_LE(max_x.load(), 0.75 - radius + 1e-6);
   EXPECT_LT(front.front().second, 30) << "far from the wall";
   EXPECT_GT(front.back().second, 900) << "at the wall";
   EXPECT_TRUE(rig.emulator.truth().in_contact);

@@ -4,6 +4,7 @@
 #include <boost/asio/io_context.hpp>
 #include <chrono>
 #include <exception>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 
@@ -14,19 +15,23 @@ namespace coverd::testing {
 template <class T>
 T run(boost::asio::io_context& io, asio::awaitable<T> coro,
       std::chrono::seconds limit = std::chrono::seconds(120)) {
-  std::optional<T> result;
-  std::exception_ptr error;
+  // Shared with the completion handler, which outlives this call if the guard fires.
+  struct Completion {
+    std::optional<T> result;
+    std::exception_ptr error;
+  };
+  auto outcome = std::make_shared<Completion>();
   io.restart();
-  asio::co_spawn(io, std::move(coro), [&](std::exception_ptr e, T value) {
-    error = e;
-    if (!e) result = std::move(value);
+  asio::co_spawn(io, std::move(coro), [outcome](std::exception_ptr e, T value) {
+    outcome->error = e;
+    if (!e) outcome->result = std::move(value);
   });
   const auto deadline = std::chrono::steady_clock::now() + limit;
-  while (!result && !error && std::chrono::steady_clock::now() < deadline)
+  while (!outcome->result && !outcome->error && std::chrono::steady_clock::now() < deadline)
     io.run_for(std::chrono::milliseconds(50));
-  if (error) std::rethrow_exception(error);
-  if (!result) throw std::runtime_error("coroutine did not finish in time");
-  return std::move(*result);
+  if (outcome->error) std::rethrow_exception(outcome->error);
+  if (!outcome->result) throw std::runtime_error("coroutine did not finish in time");
+  return std::move(*outcome->result);
 }
 
 }  // namespace coverd::testing
