@@ -181,6 +181,20 @@ TEST(LinkEmulator, NoisyLineTwoMinuteDriveCompletesAndOdometryNeverJumps) {
 
   const auto& stats = rig.driver->stats();
   const auto faults = rig.emulator.faults();
+  std::printf(
+      "faults: %llu garbled bytes, %llu dropped replies; driver: %llu commands, %llu retries, "
+      "%llu timeouts, %llu bad replies, %llu failures, %llu confirm reads, %llu rejected; "
+      "largest odometry gap %.1f mm, largest change %.1f mm\n",
+      static_cast<unsigned long long>(faults.garbled_bytes),
+      static_cast<unsigned long long>(faults.dropped),
+      static_cast<unsigned long long>(stats.commands),
+      static_cast<unsigned long long>(stats.retries),
+      static_cast<unsigned long long>(stats.timeouts),
+      static_cast<unsigned long long>(stats.bad_replies),
+      static_cast<unsigned long long>(stats.failures),
+      static_cast<unsigned long long>(stats.confirm_reads),
+      static_cast<unsigned long long>(stats.rejected_encoder_reads), largest_gap_m * 1000,
+      largest_gap_change_m * 1000);
   EXPECT_GT(faults.garbled_bytes, 100u);
   EXPECT_GT(faults.dropped, 50u);
   EXPECT_GT(stats.retries, 100u);
