@@ -1,6 +1,6 @@
 coverd_library(coverd_emulator
-  SOURCES geometry.cpp ir_model.cpp sim_robot.cpp command_processor.cpp
-  DEPS coverd_config coverd_khepera)
+  SOURCES geometry.cpp ir_model.cpp sim_robot.cpp command_processor.cpp truth.cpp
+  DEPS coverd_config coverd_khepera coverd_metrics)
 
 # The emulator on a pseudo-terminal: line framing, clocks, line timing, faults, traces.
 coverd_library(coverd_emulator_pty

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -42,8 +43,8 @@ TEST(CoverageGrid, SizesInCells) {
 
 TEST(CoverageGrid, StationaryDiscCoversPiRSquared) {
   CoverageGrid g(0.75, 0.75);
-  g.sweep_disc(V(0.3, 0.3), V(0.3, 0.3), kR);
-  g.sweep_disc(V(0.3, 0.3), V(0.3, 0.3), kR);
+  g.sweep_disc(V(0.30021, 0.29987), V(0.30021, 0.29987), kR);
+  g.sweep_disc(V(0.30021, 0.29987), V(0.30021, 0.29987), kR);
   EXPECT_NEAR(covered_m2(g), kPi * kR * kR, 0.005 * kPi * kR * kR);
   EXPECT_EQ(g.repeated_cells(), 0u);
 }
@@ -58,9 +59,30 @@ TEST(CoverageGrid, StraightSweepCoversAStadium) {
   EXPECT_EQ(g.state(100, 600), CellState::free);
 }
 
+double segment_distance(V p, V a, V b) {
+  const V d = b - a;
+  const double t =
+      d.squaredNorm() > 0 ? std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+  return (a + t * d - p).norm();
+}
+
+TEST(CoverageGrid, MarksExactlyTheCellsWithinRadiusOfTheSegment) {
+  for (const auto& [a, b] :
+       {std::pair{V(0.05, 0.07), V(0.0513, 0.0714)}, std::pair{V(0.10013, 0.1), V(0.10013, 0.2)},
+        std::pair{V(0.14, 0.03), V(0.02, 0.11)}, std::pair{V(0.1002, 0.0997), V(0.1002, 0.0997)}}) {
+    CoverageGrid g(0.2, 0.2);
+    g.sweep_disc(a, b, kR);
+    for (int r = 0; r < g.rows(); ++r)
+      for (int c = 0; c < g.cols(); ++c)
+        ASSERT_EQ(g.state(c, r) != CellState::free, segment_distance(g.centre_m(c, r), a, b) <= kR)
+            << c << "," << r;
+  }
+}
+
 TEST(CoverageGrid, BothDirectionsMarkTheSameCells) {
-  for (const auto& [a, b] : {std::pair{V(0.1, 0.2), V(0.6, 0.45)}, std::pair{V(0.1, 0.3), V(0.7, 0.3)},
-                            std::pair{V(0.3, 0.1), V(0.3, 0.7)}, std::pair{V(0.7011, 0.0123), V(0.0377, 0.6049)}}) {
+  for (const auto& [a, b] :
+       {std::pair{V(0.1, 0.2), V(0.6, 0.45)}, std::pair{V(0.1, 0.3), V(0.7, 0.3)},
+        std::pair{V(0.3, 0.1), V(0.3, 0.7)}, std::pair{V(0.7011, 0.0123), V(0.0377, 0.6049)}}) {
     CoverageGrid there(0.75, 0.75), back(0.75, 0.75);
     there.sweep_disc(a, b, kR);
     back.sweep_disc(b, a, kR);
@@ -124,7 +146,8 @@ TEST(CoverageGrid, RegionCountsItsCoveredCells) {
   g.set_region(region);
   g.sweep_disc(V(0.05, 0.05), V(0.05, 0.05), 0.0105);
   EXPECT_EQ(g.region_cells(), 100u);
-  EXPECT_EQ(g.covered_in_region(), 21u);  // centres 0.0405 .. 0.0605
+  // Row 50's centre is 0.5 mm above the disc's: half a chord of sqrt(10.5^2 - 0.5^2) cells.
+  EXPECT_EQ(g.covered_in_region(), 20u);
 }
 
 TEST(CoverageGrid, DiscOffTheGridIsClippedAndBadInputIgnored) {

@@ -31,9 +31,9 @@ TEST(Reachable, OpenBoxMissesOnlyTheCorners) {
   const auto m = reachable_cells({200, 150, 0.001, c}, r, 100, 75);
   const double expected = (0.2 * 0.15 - (4 - M_PI) * r * r) / 1e-6;
   EXPECT_NEAR(double(count(m)), expected, 0.002 * expected);
-  EXPECT_EQ(m[0], 0);              // the corner cell
-  EXPECT_EQ(m[100], 1);            // against the bottom wall
-  EXPECT_EQ(m[75 * 200 + 0], 1);   // against the left wall
+  EXPECT_EQ(m[0], 0);             // the corner cell
+  EXPECT_EQ(m[100], 1);           // against the bottom wall
+  EXPECT_EQ(m[75 * 200 + 0], 1);  // against the left wall
 }
 
 TEST(Reachable, BoxTooSmallForTheDiscIsUnreachable) {

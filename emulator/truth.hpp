@@ -1,0 +1,53 @@
+#pragma once
+// The true coverage of a run: the world rasterised (a cell is an obstacle when its centre is in
+// an obstacle or on an edge), the reachable floor of the paper's section 7, and the robot's disc
+// swept along its true poses. The sim's ground truth for the camera metric. Not thread-safe: one
+// owner (the loop that steps the emulator).
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "config/world.hpp"
+#include "metrics/coverage_grid.hpp"
+
+namespace coverd::emu {
+
+struct TruthSummary {
+  std::size_t total_cells = 0;              // A_t: the whole arena
+  std::size_t obstacle_cells = 0;           // A_o
+  std::size_t covered_cells = 0;            // A_r: free cells the disc touched
+  std::size_t reachable_cells = 0;          // floor a disc from the start can touch
+  std::size_t covered_reachable_cells = 0;  // reachable cells the disc touched
+  double cell_area_m2 = 0.0;
+  double floor_area_m2 = 0.0;               // (A_t - A_o) x cell area, for D_m
+  double reachable_area_m2 = 0.0;           // reachable cells x cell area
+  double coverage_percent = 0.0;            // C_true, eq. (8); NaN when there is no floor
+  double reachable_coverage_percent = 0.0;  // 100 covered reachable / reachable; NaN if none
+  double repeated_share = 0.0;              // covered cells entered twice or more / covered cells
+};
+
+class TruthMap {
+ public:
+  // Throws std::invalid_argument on a non-positive radius or cell size, or a bad arena.
+  TruthMap(const config::World& world, double robot_radius_m, double cell_m = 0.001);
+
+  // The robot's centre at a new true pose: the disc sweeps in a straight line from the previous
+  // pose (the first pose stamps the disc where it stands). A non-finite pose is skipped.
+  void add_pose(double x_m, double y_m);
+
+  TruthSummary summary() const;
+  const metrics::CoverageGrid& grid() const { return grid_; }
+  // 1 = reachable, in grid().index() order.
+  const std::vector<std::uint8_t>& reachable() const { return reachable_; }
+  double robot_radius_m() const { return radius_m_; }
+
+ private:
+  double radius_m_;
+  metrics::CoverageGrid grid_;
+  std::vector<std::uint8_t> reachable_;
+  bool has_pose_ = false;
+  Eigen::Vector2d last_m_ = Eigen::Vector2d::Zero();
+};
+
+}  // namespace coverd::emu
