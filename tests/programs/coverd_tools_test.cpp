@@ -60,3 +60,41 @@ TEST(CoverdTools, BenchLinkPrintsItsFiguresAsJson) {
 
 }  // namespace
 }  // namespace coverd
+
+namespace coverd {
+namespace {
+
+// The paper's section 6: C = 78.53 % (rounded to 79 % there), D_m = 5.88 m, E = 1.30 (1.29 in
+// the paper, which used the rounded C).
+TEST(CoverdTools, MetricsReproducesThePapersSectionSix) {
+  auto r = testing::run({kCoverd, "metrics", "--at", "171008", "--ao", "20000", "--ar", "118586",
+                         "--da", "6.00", "--floor-area", "0.3116", "--robot-width", "0.053",
+                         "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j["C"].get<double>(), 78.53, 0.005);
+  EXPECT_NEAR(j["D_m"].get<double>(), 5.88, 0.005);
+  EXPECT_NEAR(j["E"].get<double>(), 1.30, 0.005);
+  auto human = testing::run({kCoverd, "metrics", "--at", "171008", "--ao", "20000", "--ar",
+                             "118586", "--da", "6.00", "--floor-area", "0.3116"});
+  EXPECT_EQ(human.code, 0);
+  EXPECT_NE(human.out.find("78.53 %"), std::string::npos) << human.out;
+}
+
+TEST(CoverdTools, MetricsRefusesImpossibleFigures) {
+  const std::vector<std::vector<std::string>> bad = {
+      {"--at", "100", "--ao", "100", "--ar", "0", "--da", "1", "--floor-area", "1"},
+      {"--at", "100", "--ao", "10", "--ar", "95", "--da", "1", "--floor-area", "1"},
+      {"--at", "100", "--ao", "10", "--ar", "5", "--da", "-1", "--floor-area", "1"},
+      {"--at", "100", "--ao", "10", "--ar", "5", "--da", "1", "--floor-area", "0"},
+      {"--at", "100", "--ao", "10", "--ar", "5", "--da", "1"},
+  };
+  for (const auto& args : bad) {
+    std::vector<std::string> argv{kCoverd, "metrics"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    EXPECT_EQ(testing::run(argv).code, 2);
+  }
+}
+
+}  // namespace
+}  // namespace coverd
