@@ -22,6 +22,7 @@ include(cmake/coverd.cmake)
 add_subdirectory(config)
 add_subdirectory(khepera)
 add_subdirectory(emulator)
+add_subdirectory(planner)
 add_subdirectory(metrics)
 add_subdirectory(daemon)
 

@@ -17,6 +17,7 @@ add_subdirectory(codec)
 add_subdirectory(emulator)
 add_subdirectory(driver)
 add_subdirectory(programs)
+add_subdirectory(planner)
 add_subdirectory(metrics)
 
 if(COVERD_FUZZ)
