@@ -18,6 +18,7 @@ constexpr const char* kHelp =
     "  drive        check a robot link: connect, drive a small square on odometry, stop\n"
     "  bench link   control-cycle rate over the robot link next to the line's limit\n"
     "  metrics      the paper's equations (8) and (9) on given figures: C, D_m, E\n"
+    "  sim          one coverage run, planner and physics in one process, true coverage\n"
     "\n"
     "'coverd COMMAND --help' describes each command. Exit status: 0 success, 1 runtime\n"
     "failure, 2 bad usage or bad input file. Logs go to stderr.\n";
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
   if (command == "drive") return daemon::run_drive(argc - 1, argv + 1);
   if (command == "bench") return daemon::run_bench(argc - 1, argv + 1);
   if (command == "metrics") return daemon::run_metrics(argc - 1, argv + 1);
+  if (command == "sim") return daemon::run_sim(argc - 1, argv + 1);
   std::cerr << (command.empty() ? std::string("coverd: a command is required")
                                 : "coverd: unknown command '" + std::string(command) + "'")
             << "\n\n"

@@ -7,5 +7,6 @@ namespace coverd::daemon {
 int run_drive(int argc, char** argv);
 int run_bench(int argc, char** argv);
 int run_metrics(int argc, char** argv);
+int run_sim(int argc, char** argv);
 
 }  // namespace coverd::daemon

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "config/world.hpp"
+#include "daemon/sim_run.hpp"
 #include "khepera/odometry.hpp"
 
 namespace coverd::testing {
@@ -95,17 +96,6 @@ void stamp(std::vector<char>& covered, const Floor& f, double x, double y, doubl
 }
 
 }  // namespace
-
-planner::PlannerParams planner_params(const config::RobotParams& robot) {
-  planner::PlannerParams p;
-  p.radius_m = robot.radius_m();
-  p.wheel_base_m = robot.wheel_base_m;
-  p.speed_unit_m_s = robot.speed_unit_m_s();
-  for (std::size_t i = 0; i < 8; ++i)
-    p.ir_sensors[i] = {robot.ir_sensors[i].x_m, robot.ir_sensors[i].y_m,
-                       robot.ir_sensors[i].theta_deg};
-  return p;
-}
 
 RunResult run_world(const std::string& world_file, const emu::EmulatorParams& params,
                     double budget_s, unsigned seed) {

@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "daemon/sim_run.hpp"
 #include "emulator/sim_robot.hpp"
 #include "planner/planner.hpp"
 
@@ -24,7 +25,7 @@ struct RunResult {
   planner::Snapshot snapshot;
 };
 
-planner::PlannerParams planner_params(const config::RobotParams& robot);
+using daemon::planner_params;
 
 RunResult run_world(const std::string& world_file, const emu::EmulatorParams& params,
                     double budget_s, unsigned seed = 1);

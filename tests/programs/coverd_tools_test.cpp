@@ -1,6 +1,7 @@
 // coverd's tools as a user meets them: usage, errors and exit codes, a drive, the benchmark.
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -67,9 +68,9 @@ namespace {
 // The paper's section 6: C = 78.53 % (rounded to 79 % there), D_m = 5.88 m, E = 1.30 (1.29 in
 // the paper, which used the rounded C).
 TEST(CoverdTools, MetricsReproducesThePapersSectionSix) {
-  auto r = testing::run({kCoverd, "metrics", "--at", "171008", "--ao", "20000", "--ar", "118586",
-                         "--da", "6.00", "--floor-area", "0.3116", "--robot-width", "0.053",
-                         "--json"});
+  auto r =
+      testing::run({kCoverd, "metrics", "--at", "171008", "--ao", "20000", "--ar", "118586", "--da",
+                    "6.00", "--floor-area", "0.3116", "--robot-width", "0.053", "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_NEAR(j["C"].get<double>(), 78.53, 0.005);
@@ -94,6 +95,44 @@ TEST(CoverdTools, MetricsRefusesImpossibleFigures) {
     argv.insert(argv.end(), args.begin(), args.end());
     EXPECT_EQ(testing::run(argv).code, 2);
   }
+}
+
+}  // namespace
+}  // namespace coverd
+
+namespace coverd {
+namespace {
+
+TEST(CoverdTools, SimRunsAWorldAndWritesItsRecord) {
+  const auto out =
+      std::filesystem::temp_directory_path() / ("coverd-sim-test-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(out);
+  auto r = testing::run({kCoverd, "sim", "--world", COVERD_SOURCE_DIR "/worlds/open-tray.json",
+                         "--ideal", "--json", "--out", out.string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"C_true", "C_reachable_true", "D_a", "D_m", "E", "sim_s", "wall_s",
+                          "landmarks", "subregions", "collisions"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_TRUE(j["finished"].get<bool>());
+  EXPECT_GT(j["C_reachable_true"].get<double>(), 90.0);
+  EXPECT_LE(j["C_true"].get<double>(), j["C_reachable_true"].get<double>());
+  // D_m of the open tray: 0.5625 m^2 / 0.053 m.
+  EXPECT_NEAR(j["D_m"].get<double>(), 0.5625 / 0.053, 1e-6);
+  std::ifstream summary(out / "summary.json");
+  EXPECT_EQ(nlohmann::json::parse(summary)["C_true"], j["C_true"]);
+  std::ifstream trace(out / "trace.jsonl");
+  std::string first;
+  ASSERT_TRUE(std::getline(trace, first));
+  EXPECT_TRUE(nlohmann::json::parse(first).contains("theta_deg"));
+  std::filesystem::remove_all(out);
+}
+
+TEST(CoverdTools, SimRefusesAMissingWorld) {
+  EXPECT_EQ(testing::run({kCoverd, "sim"}).code, 2);
+  auto r = testing::run({kCoverd, "sim", "--world", "/nonexistent.json"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("/nonexistent.json"), std::string::npos);
 }
 
 }  // namespace

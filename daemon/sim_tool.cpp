@@ -1,0 +1,128 @@
+// coverd sim: one coverage run with the planner and the emulator's physics in one process.
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "config/error.hpp"
+#include "daemon/cli.hpp"
+#include "daemon/sim_run.hpp"
+#include "daemon/tools.hpp"
+#include "emulator/trace.hpp"
+
+namespace coverd::daemon {
+namespace {
+
+namespace po = boost::program_options;
+namespace fs = std::filesystem;
+
+constexpr const char* kUsage =
+    "Usage: coverd sim --world FILE [--out DIR] [--seed N] [--ideal] [--json]\n"
+    "\n"
+    "Runs the coverage planner on the emulator's physics in one process, at the daemon's 50 Hz\n"
+    "control rate, as fast as the CPU allows, and prints the true coverage (from the true pose,\n"
+    "on a 1 mm grid): C_true of the free floor, C_reachable_true of the floor a disc of the\n"
+    "robot's size can reach (the paper's section 7), D_a from odometry, D_m = floor / diameter\n"
+    "and E = D_a / (D_m x C). Default noise is realistic (IR noise 3 %, encoder noise 0.5 %,\n"
+    "wheels slipping at contact); --ideal turns the noise off. --out DIR writes summary.json and\n"
+    "trace.jsonl (the true pose every cycle).";
+
+nlohmann::json to_json(const SimSummary& s) {
+  auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
+  return {{"finished", s.finished},
+          {"C_true", number(s.c_true)},
+          {"C_reachable_true", number(s.c_reachable_true)},
+          {"repeated_share", number(s.repeated_share)},
+          {"D_a", s.d_a_m},
+          {"D_m", number(s.d_m_m)},
+          {"E", number(s.e)},
+          {"floor_area_m2", s.floor_area_m2},
+          {"reachable_area_m2", s.reachable_area_m2},
+          {"sim_s", s.sim_s},
+          {"wall_s", s.wall_s},
+          {"landmarks", s.planner.landmarks.size()},
+          {"subregions", s.planner.subregions.size()},
+          {"collisions", s.collisions}};
+}
+
+// summary.json appears whole or not at all.
+void write_atomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    out << text << '\n';
+    if (!out.flush()) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, path);
+}
+
+}  // namespace
+
+int run_sim(int argc, char** argv) {
+  std::string world_path, out_dir;
+  unsigned seed = 1;
+  double budget_s = 3600;
+  po::options_description desc("Options", 100, 50);
+  desc.add_options()("world", po::value(&world_path)->required()->value_name("FILE"),
+                     "world file (JSON)")("out", po::value(&out_dir)->value_name("DIR"),
+                                          "write summary.json and trace.jsonl into DIR")(
+      "seed", po::value(&seed)->default_value(1), "seed for the sensor and encoder noise")(
+      "ideal", "no sensor or encoder noise")(
+      "budget-s", po::value(&budget_s)->default_value(3600, "3600")->value_name("S"),
+      "simulated seconds after which the run is cut")("json", "print the summary as JSON");
+  po::variables_map vm;
+  if (auto code = cli::parse_options("sim", kUsage, desc, argc, argv, vm)) return *code;
+  if (!(budget_s > 0)) return cli::usage_error("sim", "--budget-s must be > 0");
+
+  SimOptions options;
+  try {
+    options.world = config::load_world(world_path);
+  } catch (const config::InputError& e) {
+    std::fprintf(stderr, "coverd sim: %s\n", e.what());
+    return cli::kBadInput;
+  }
+  options.seed = seed;
+  options.budget_s = budget_s;
+  options.model.odometry_noise = 0.005;
+  if (vm.count("ideal")) {
+    options.model.ir_noise = 0.0;
+    options.model.odometry_noise = 0.0;
+  }
+  std::unique_ptr<emu::TraceWriter> trace;
+  try {
+    if (!out_dir.empty()) {
+      fs::create_directories(out_dir);
+      trace = std::make_unique<emu::TraceWriter>(fs::path(out_dir) / "trace.jsonl");
+      options.on_cycle = [&](const emu::SimRobot& robot) { trace->write(robot); };
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "coverd sim: %s\n", e.what());
+    return cli::kRuntimeFailure;
+  }
+
+  const SimSummary s = run_simulation(options);
+  const nlohmann::json summary = to_json(s);
+  try {
+    if (!out_dir.empty()) write_atomically(fs::path(out_dir) / "summary.json", summary.dump(2));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "coverd sim: %s\n", e.what());
+    return cli::kRuntimeFailure;
+  }
+  if (vm.count("json")) {
+    std::cout << summary.dump() << '\n';
+  } else {
+    std::printf("%s after %.1f s simulated (%.2f s wall)\n",
+                s.finished ? "finished" : "cut at the budget", s.sim_s, s.wall_s);
+    std::printf("C_true %.2f %%, C_reachable_true %.2f %%, repeated %.1f %%\n", s.c_true,
+                s.c_reachable_true, 100 * s.repeated_share);
+    std::printf("D_a %.2f m, D_m %.2f m, E %.3f\n", s.d_a_m, s.d_m_m, s.e);
+    std::printf("%zu landmarks, %zu subregions, %d collisions\n", s.planner.landmarks.size(),
+                s.planner.subregions.size(), s.collisions);
+  }
+  return cli::kOk;
+}
+
+}  // namespace coverd::daemon
