@@ -15,8 +15,10 @@ constexpr int kMaxPwm = 255;            // P range
 constexpr int kDefaultProfileMax = 20;  // J defaults (khepera-protocol.md section 3)
 constexpr int kDefaultProfileAcc = 64;
 constexpr double kContactMargin_m = 0.0005;  // in_contact() within this of touching
-constexpr double kContactTol_m = 1e-7;       // how close a blocked move stops to contact
-constexpr double kPulsesPerUnitS = 100.0;    // one unit is one pulse per 10 ms
+constexpr double kContactTol_m = 1e-7;
+constexpr double kCollisionSlip_m = 0.001;  // wheel travel lost in one episode: a collision // how
+                                            // close a blocked move stops to contact
+constexpr double kPulsesPerUnitS = 100.0;  // one unit is one pulse per 10 ms
 
 std::uint64_t splitmix64(std::uint64_t x) {
   x += 0x9e3779b97f4a7c15ULL;
@@ -184,6 +186,45 @@ void SimRobot::sub_step(double dt_s) {
 }
 
 void SimRobot::translate(const Eigen::Vector2d& t) {
+  // The body slides along what it touches: the part of the move into the obstacle is lost (the
+  // wheels slip, the encoders count on), the part along its surface happens. Pushed square
+  // on, the body stays where it is.
+  Eigen::Vector2d move = t;
+  const Eigen::Vector2d start(pose_.x_m, pose_.y_m);
+  bool cut = false;
+  for (int pass = 0; pass < 2; ++pass) {
+    const double f = translate_once(move);
+    if (f < 1.0) cut = true;
+    if (f >= 1.0 || pass == 1) break;
+    const Eigen::Vector2d rest = (1.0 - f) * move;
+    const Eigen::Vector2d p(pose_.x_m, pose_.y_m);
+    constexpr double h = 1e-6;
+    Eigen::Vector2d n(geometry_.clearance(p + Eigen::Vector2d(h, 0)) -
+                          geometry_.clearance(p - Eigen::Vector2d(h, 0)),
+                      geometry_.clearance(p + Eigen::Vector2d(0, h)) -
+                          geometry_.clearance(p - Eigen::Vector2d(0, h)));
+    if (!(n.norm() > 0.0)) break;
+    n.normalize();
+    const double into = rest.dot(n);
+    if (into >= 0.0) break;
+    move = rest - into * n;  // along the surface
+    if (move.norm() < 1e-9) break;
+  }
+  const bool touching = clearance_ < robot_.radius_m() + kContactMargin_m;
+  if (touching && !in_contact_) ++contacts_;
+  in_contact_ = touching;
+  // A collision is an episode of cut moves (cuts less than 0.2 s apart, as when sliding along a
+  // wall, are one) in which the wheels lost more than 1 mm: beyond touching.
+  if (cut) {
+    if (time_s_ - last_cut_s_ > 0.2) episode_lost_m_ = 0.0;
+    const double before = episode_lost_m_;
+    episode_lost_m_ += t.norm() - (Eigen::Vector2d(pose_.x_m, pose_.y_m) - start).norm();
+    if (before < kCollisionSlip_m && episode_lost_m_ >= kCollisionSlip_m) ++collisions_;
+    last_cut_s_ = time_s_;
+  }
+}
+
+double SimRobot::translate_once(const Eigen::Vector2d& t) {
   const double r = robot_.radius_m();
   const double contact = r + kContactMargin_m;
   const double len = t.norm();
@@ -225,9 +266,7 @@ void SimRobot::translate(const Eigen::Vector2d& t) {
   pose_.x_m = q.x();
   pose_.y_m = q.y();
   distance_m_ += f * len;
-  const bool touching = clearance_ < contact;
-  if (touching && !in_contact_) ++contacts_;
-  in_contact_ = touching;
+  return f;
 }
 
 std::array<std::int32_t, 2> SimRobot::counters() const {

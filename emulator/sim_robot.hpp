@@ -29,7 +29,8 @@ struct EmulatorParams {
   double accel_m_s2 = 0.2;
   // --odometry-noise: relative error of the encoders. Each wheel gets a fixed scale error drawn
   // from N(0, sigma) at start, plus a random walk of sigma * sqrt(0.01 m * travel) per step.
-  // 0 turns both off. Wheels always slip (encoders count, the body stays) against obstacles.
+  // 0 turns both off. Against obstacles the wheels slip: the part of a move into the obstacle
+  // is lost (the encoders count it), the part along its surface happens.
   double odometry_noise = 0.0;
   double ir_noise = 0.03;           // relative noise on each IR reading (sigma), plus a 0..6 floor
   double ir_range_m = 0.05;         // beyond this an IR sensor reads only its noise floor
@@ -74,7 +75,11 @@ class SimRobot {
   TruePose pose() const { return pose_; }
   double time_s() const { return time_s_; }
   bool in_contact() const { return in_contact_; }
-  int contacts() const { return contacts_; }         // how many times the body came into contact
+  int contacts() const { return contacts_; }  // how many times the body came into contact
+  // How many times the body was driven into a wall or an obstacle so that the wheels lost more
+  // than 1 mm of travel (moves cut short less than 0.2 s apart are one episode): collisions
+  // beyond touching.
+  int collisions() const { return collisions_; }
   double distance_m() const { return distance_m_; }  // true distance travelled by the centre
   const WorldGeometry& geometry() const { return geometry_; }
   const config::RobotParams& robot() const { return robot_; }
@@ -96,7 +101,8 @@ class SimRobot {
   void sub_step(double dt_s);
   double motor_pulses(Wheel& w, double dt_s);            // advances speed and encoder
   double ground_travel(const Wheel& w, double wheel_m);  // metres the tyre moves the body
-  void translate(const Eigen::Vector2d& t);              // collision-limited move of the centre
+  void translate(const Eigen::Vector2d& t);         // collision-limited move of the centre, sliding
+  double translate_once(const Eigen::Vector2d& t);  // without sliding: the fraction done
 
   WorldGeometry geometry_;
   config::RobotParams robot_;
@@ -111,6 +117,9 @@ class SimRobot {
   double time_s_ = 0.0;
   bool in_contact_ = false;
   int contacts_ = 0;
+  int collisions_ = 0;
+  double last_cut_s_ = -1.0;     // when a move was last cut short
+  double episode_lost_m_ = 0.0;  // travel lost in the current episode of cut moves
   double distance_m_ = 0.0;
 };
 

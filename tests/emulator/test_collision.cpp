@@ -69,6 +69,8 @@ TEST(Collision, IntoACornerDiagonally) {
 }
 
 TEST(Collision, IntoAPolygonObstacleFromAllSides) {
+  // Driven at a pentagon from all round: the body meets it, never enters it, and (the
+  // approaches are oblique to its faces) slides along it rather than sticking.
   const config::Polygon pentagon{
       {0.35, 0.30}, {0.42, 0.33}, {0.43, 0.40}, {0.37, 0.45}, {0.31, 0.38}};
   const Eigen::Vector2d centre(0.376, 0.372);
@@ -81,12 +83,26 @@ TEST(Collision, IntoAPolygonObstacleFromAllSides) {
     const double heading = a + 180 + (a % 40 == 0 ? 7 : 0);
     SimRobot r(tray(x, y, heading, {pentagon}), config::RobotParams{}, quiet(), 1);
     ASSERT_TRUE(drive_checked(r, 127, 127, 6.0));  // up to full speed
-    expect_stuck_and_slipping(r);
+    EXPECT_GE(r.contacts(), 1);
     EXPECT_FALSE(r.geometry().inside_obstacle({r.pose().x_m, r.pose().y_m}));
-    // Stopped against the pentagon, not a wall.
-    EXPECT_LT(r.pose().x_m, 0.6);
-    EXPECT_GT(r.pose().x_m, 0.15);
+    EXPECT_GE(r.geometry().clearance({r.pose().x_m, r.pose().y_m}), r.robot().radius_m() - 1e-6);
   }
+}
+
+TEST(Collision, GlancingAlongAWallSlidesSquareOnSticks) {
+  // 10 degrees into the bottom wall: the body slides along it at the wall, the encoders
+  // count more than it moves. Square on (the other tests) it stays put.
+  SimRobot r(tray(0.1, 0.05, -10), config::RobotParams{}, quiet(), 1);
+  ASSERT_TRUE(drive_checked(r, 20, 20, 1.5));  // meets the wall after about 0.14 m
+  EXPECT_TRUE(r.in_contact());
+  EXPECT_NEAR(r.pose().y_m, r.robot().radius_m(), 1e-5);
+  const double x0 = r.pose().x_m;
+  const auto c = r.counters();
+  r.step(1.0);
+  const double wheel_m = khepera::counter_delta(c[0], r.counters()[0]) * 0.08e-3;
+  const double moved = r.pose().x_m - x0;
+  EXPECT_NEAR(moved, wheel_m * std::cos(test::deg(10)), 0.002);
+  EXPECT_LT(moved, wheel_m);
 }
 
 TEST(Collision, CurvingAlongObstaclesNeverPenetrates) {
