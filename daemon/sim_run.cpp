@@ -47,6 +47,7 @@ SimSummary run_simulation(const SimOptions& o) {
     if (o.on_cycle) o.on_cycle(robot);
   }
   robot.set_speed(0, 0);
+  if (o.on_finish) o.on_finish(truth);
 
   const emu::TruthSummary t = truth.summary();
   s.finished = planner.done();
@@ -59,7 +60,8 @@ SimSummary run_simulation(const SimOptions& o) {
   s.reachable_area_m2 = t.reachable_area_m2;
   s.d_m_m = metrics::minimum_path_m(t.floor_area_m2, o.robot.diameter_m);
   s.e = metrics::efficiency(s.d_a_m, s.d_m_m, s.c_true);
-  s.collisions = robot.contacts();
+  s.collisions = robot.collisions();
+  s.contacts = robot.contacts();
   s.planner = planner.snapshot();
   s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return s;

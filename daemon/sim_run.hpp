@@ -9,6 +9,7 @@
 #include "config/robot_params.hpp"
 #include "config/world.hpp"
 #include "emulator/sim_robot.hpp"
+#include "emulator/truth.hpp"
 #include "planner/planner.hpp"
 
 namespace coverd::daemon {
@@ -22,6 +23,9 @@ struct SimOptions {
   double budget_s = 3600.0;        // simulated time after which the run is cut
   // Called after every control cycle with the true robot (for traces).
   std::function<void(const emu::SimRobot&)> on_cycle;
+  // Called once when the run ends with its true coverage (e.g. to draw the map). An exception
+  // it throws leaves run_simulation.
+  std::function<void(const emu::TruthMap&)> on_finish;
 };
 
 struct SimSummary {
@@ -36,7 +40,8 @@ struct SimSummary {
   double e = 0.0;                 // eq. (9) with C_true
   double floor_area_m2 = 0.0;
   double reachable_area_m2 = 0.0;
-  int collisions = 0;  // times the body came into contact with a wall or an obstacle
+  int collisions = 0;  // times the body was driven into a wall or an obstacle (a move cut short)
+  int contacts = 0;    // times it came within 0.5 mm of one (touching included)
   planner::Snapshot planner;
 };
 

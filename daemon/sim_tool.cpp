@@ -5,10 +5,15 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <system_error>
+#include <vector>
 
 #include "config/error.hpp"
 #include "daemon/cli.hpp"
+#include "daemon/sim_map.hpp"
 #include "daemon/sim_run.hpp"
 #include "daemon/tools.hpp"
 #include "emulator/trace.hpp"
@@ -27,8 +32,11 @@ constexpr const char* kUsage =
     "on a 1 mm grid): C_true of the free floor, C_reachable_true of the floor a disc of the\n"
     "robot's size can reach (the paper's section 7), D_a from odometry, D_m = floor / diameter\n"
     "and E = D_a / (D_m x C). Default noise is realistic (IR noise 3 %, encoder noise 0.5 %,\n"
-    "wheels slipping at contact); --ideal turns the noise off. --out DIR writes summary.json and\n"
-    "trace.jsonl (the true pose every cycle).";
+    "wheels slipping at contact); --ideal turns the noise off. --out DIR writes summary.json,\n"
+    "trace.jsonl (the true pose every cycle) and map.png, the true coverage map: one pixel a\n"
+    "1 mm cell, world y up, floor covered once (green) or twice or more (dark green), reachable\n"
+    "floor missed (red), floor the robot cannot reach (grey), obstacles (dark blue), the true\n"
+    "centre path (white), and C_true and C_reachable in a caption.";
 
 nlohmann::json to_json(const SimSummary& s) {
   auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
@@ -45,7 +53,8 @@ nlohmann::json to_json(const SimSummary& s) {
           {"wall_s", s.wall_s},
           {"landmarks", s.planner.landmarks.size()},
           {"subregions", s.planner.subregions.size()},
-          {"collisions", s.collisions}};
+          {"collisions", s.collisions},
+          {"contacts", s.contacts}};
 }
 
 // summary.json appears whole or not at all.
@@ -59,6 +68,20 @@ void write_atomically(const fs::path& path, const std::string& text) {
   fs::rename(tmp, path);
 }
 
+// map.png likewise; the temporary keeps a .png ending, which is what picks the encoder.
+void write_map_atomically(const fs::path& path, const emu::TruthMap& truth,
+                          const std::vector<Eigen::Vector2d>& path_m) {
+  const fs::path tmp = path.string() + ".tmp.png";
+  try {
+    write_truth_map_png(truth, path_m, tmp.string());
+    fs::rename(tmp, path);
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw;
+  }
+}
+
 }  // namespace
 
 int run_sim(int argc, char** argv) {
@@ -68,7 +91,7 @@ int run_sim(int argc, char** argv) {
   po::options_description desc("Options", 100, 50);
   desc.add_options()("world", po::value(&world_path)->required()->value_name("FILE"),
                      "world file (JSON)")("out", po::value(&out_dir)->value_name("DIR"),
-                                          "write summary.json and trace.jsonl into DIR")(
+                                          "write summary.json, trace.jsonl and map.png into DIR")(
       "seed", po::value(&seed)->default_value(1), "seed for the sensor and encoder noise")(
       "ideal", "no sensor or encoder noise")(
       "budget-s", po::value(&budget_s)->default_value(3600, "3600")->value_name("S"),
@@ -92,20 +115,30 @@ int run_sim(int argc, char** argv) {
     options.model.odometry_noise = 0.0;
   }
   std::unique_ptr<emu::TraceWriter> trace;
+  std::vector<Eigen::Vector2d> path_m;  // the true centre, for map.png
   try {
     if (!out_dir.empty()) {
       fs::create_directories(out_dir);
       trace = std::make_unique<emu::TraceWriter>(fs::path(out_dir) / "trace.jsonl");
-      options.on_cycle = [&](const emu::SimRobot& robot) { trace->write(robot); };
+      path_m.emplace_back(options.world.start.x_m, options.world.start.y_m);
+      options.on_cycle = [&](const emu::SimRobot& robot) {
+        trace->write(robot);
+        path_m.emplace_back(robot.pose().x_m, robot.pose().y_m);
+      };
+      options.on_finish = [&](const emu::TruthMap& truth) {
+        write_map_atomically(fs::path(out_dir) / "map.png", truth, path_m);
+      };
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "coverd sim: %s\n", e.what());
     return cli::kRuntimeFailure;
   }
 
-  const SimSummary s = run_simulation(options);
-  const nlohmann::json summary = to_json(s);
+  SimSummary s;
+  nlohmann::json summary;
   try {
+    s = run_simulation(options);
+    summary = to_json(s);
     if (!out_dir.empty()) write_atomically(fs::path(out_dir) / "summary.json", summary.dump(2));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "coverd sim: %s\n", e.what());
@@ -119,8 +152,8 @@ int run_sim(int argc, char** argv) {
     std::printf("C_true %.2f %%, C_reachable_true %.2f %%, repeated %.1f %%\n", s.c_true,
                 s.c_reachable_true, 100 * s.repeated_share);
     std::printf("D_a %.2f m, D_m %.2f m, E %.3f\n", s.d_a_m, s.d_m_m, s.e);
-    std::printf("%zu landmarks, %zu subregions, %d collisions\n", s.planner.landmarks.size(),
-                s.planner.subregions.size(), s.collisions);
+    std::printf("%zu landmarks, %zu subregions, %d collisions (%d touches)\n",
+                s.planner.landmarks.size(), s.planner.subregions.size(), s.collisions, s.contacts);
   }
   return cli::kOk;
 }

@@ -1,4 +1,5 @@
-// coverd's tools as a user meets them: usage, errors and exit codes, a drive, the benchmark.
+// coverd's tools as a user meets them: usage, errors and exit codes, a drive, the benchmark,
+// the sim and its coverage map.
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -6,7 +7,13 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
 
+#include "config/world.hpp"
+#include "daemon/sim_map.hpp"
+#include "emulator/truth.hpp"
 #include "support/process.hpp"
 
 namespace coverd {
@@ -133,6 +140,58 @@ TEST(CoverdTools, SimRefusesAMissingWorld) {
   auto r = testing::run({kCoverd, "sim", "--world", "/nonexistent.json"});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("/nonexistent.json"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace coverd
+
+namespace coverd {
+namespace {
+
+int count_colour(const cv::Mat& image, daemon::Bgr c) {
+  cv::Mat mask;
+  cv::inRange(image, cv::Scalar(c.b, c.g, c.r), cv::Scalar(c.b, c.g, c.r), mask);
+  return cv::countNonZero(mask);
+}
+
+// The paper's tray: its separator (y 0.49 to 0.75 m) must come out at the top of the image.
+TEST(CoverdTools, SimDrawsTheTrueCoverageMap) {
+  const auto out = std::filesystem::temp_directory_path() /
+                   ("coverd-sim-map-test-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(out);
+  auto r = testing::run({kCoverd, "sim", "--world", COVERD_SOURCE_DIR "/worlds/paper-tray.json",
+                         "--ideal", "--out", out.string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_TRUE(std::filesystem::exists(out / "map.png"));
+  EXPECT_FALSE(std::filesystem::exists(out / "map.png.tmp.png"));
+  const cv::Mat image = cv::imread((out / "map.png").string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(image.empty());
+  EXPECT_EQ(image.cols, 750);
+  EXPECT_EQ(image.rows, 750 + daemon::kMapCaptionPx);
+  const cv::Mat map = image(cv::Rect(0, 0, 750, 750));
+  const cv::Mat separator = map(cv::Rect(0, 0, 750, 250));  // world y 0.50 to 0.75 m
+  EXPECT_EQ(count_colour(separator, daemon::kMapObstacle), 750 * 250);
+  const cv::Mat floor = map(cv::Rect(0, 260, 750, 490));
+  EXPECT_GT(count_colour(floor, daemon::kMapCoveredOnce), 0);
+  EXPECT_GT(count_colour(floor, daemon::kMapObstacle), 0);  // the two blocks
+  EXPECT_GT(count_colour(floor, daemon::kMapPath), 0);
+  std::filesystem::remove_all(out);
+}
+
+TEST(CoverdTools, SimMapNamesTheFileItCannotWrite) {
+  config::World world;
+  world.width_m = world.height_m = 0.1;
+  world.start = {0.05, 0.05, 0.0};
+  emu::TruthMap truth(world, 0.0265);
+  truth.add_pose(0.05, 0.05);
+  for (const std::string file : {"/nonexistent-dir/map.png", "/tmp/map.unknown-format"}) {
+    try {
+      daemon::write_truth_map_png(truth, {{0.05, 0.05}}, file);
+      ADD_FAILURE() << "no error for " << file;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
