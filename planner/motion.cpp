@@ -35,20 +35,40 @@ double Planner::ir_distance(int sensor) const {
 }
 
 double Planner::gap_ahead() const {
+  // The reflection may come from anywhere across the beam (half-angle ir_half_angle_deg): each
+  // forward sensor's reading is tried along its axis and its two edges. On a front beam's axis,
+  // a surface inside the swept band is taken as a face square to the motion (the tray is
+  // rectilinear); elsewhere as a corner point, which the disc meets sqrt(r^2 - y^2) before its
+  // centre does.
+  // A point no nearer the axis than the wall a side sensor sees is that wall, not an obstacle.
   const double r = p_.radius_m;
+  const double left_wall = side_wall_offset(0), right_wall = side_wall_offset(5);
   double gap = kNone;
+  const bool front_sees = ir_distance(2) < kNone || ir_distance(3) < kNone;
   for (int i = 1; i <= 4; ++i) {
     const double d = ir_distance(i);
     if (d >= kNone) continue;
     const IrSensorPose& s = p_.ir_sensors[static_cast<std::size_t>(i)];
-    const double px = s.x_m + d * std::cos(deg(s.theta_deg));
-    const double py = s.y_m + d * std::sin(deg(s.theta_deg));
-    // In a rectilinear tray a surface inside the swept band faces the motion: take it as
-    // spanning the band, which also catches a corner the beam only sees beside it.
-    if (px <= 0.0 || std::abs(py) > r - 0.0005) continue;
-    gap = std::min(gap, px - r);
+    for (const double spread : {0.0, -1.0, 1.0}) {
+      const double a = deg(s.theta_deg + spread * p_.ir_half_angle_deg);
+      const double px = s.x_m + d * std::cos(a);
+      const double py = s.y_m + d * std::sin(a);
+      if (px <= 0.0 || std::abs(py) >= r) continue;
+      if (py > 0.0 ? py >= left_wall - 0.001 : -py >= right_wall - 0.001) continue;
+      // Where a front beam sees the surface too, it measures the face square on; a diagonal
+      // beam's wide cone reads a face nearer than it is. Alone, a diagonal beam is taken at
+      // its word: a corner that may reach into the band where no front beam looks.
+      const bool face = spread == 0.0 && (i == 2 || i == 3 || !front_sees);
+      gap = std::min(gap, face ? px - r : px - std::sqrt(r * r - py * py));
+    }
   }
   return gap;
+}
+
+double Planner::side_wall_offset(int sensor) const {
+  const double d = ir_distance(sensor);
+  if (d >= kNone) return kNone;
+  return std::abs(p_.ir_sensors[static_cast<std::size_t>(sensor)].y_m) + d;
 }
 
 double Planner::side_clearance(int sign) const {
@@ -58,18 +78,6 @@ double Planner::side_clearance(int sign) const {
   const double d = ir_distance(sensor);
   if (d >= kNone) return kNone;
   return std::abs(p_.ir_sensors[static_cast<std::size_t>(sensor)].y_m) + d;
-}
-
-double Planner::gap_behind() const {
-  double gap = kNone;
-  for (int i = 6; i <= 7; ++i) {
-    const double d = ir_distance(i);
-    if (d >= kNone) continue;
-    const IrSensorPose& s = p_.ir_sensors[static_cast<std::size_t>(i)];
-    const double r = p_.radius_m;
-    gap = std::min(gap, std::abs(s.x_m) + d - std::sqrt(std::max(0.0, r * r - s.y_m * s.y_m)));
-  }
-  return gap;
 }
 
 double Planner::wall_push() const {
@@ -99,17 +107,136 @@ WheelSpeeds Planner::drive(double v_m_s, double omega) {
   return {units(v_m_s - half, residual_l_), units(v_m_s + half, residual_r_)};
 }
 
+void Planner::keep_off_sides(double& hold, double pos, double plus_wall, double minus_wall) const {
+  // A wall beside is followed at the keep gap: never closer (against it the body would stall
+  // while the encoders count on), and not much farther, so the floor along it is swept.
+  const double keep = p_.radius_m + p_.keep_gap_m;
+  const double follow = keep + p_.follow_band_m;
+  if (plus_wall < follow && plus_wall <= minus_wall) hold = pos - (keep - plus_wall);
+  if (minus_wall < follow && minus_wall < plus_wall) hold = pos + (keep - minus_wall);
+}
+
+WheelSpeeds Planner::rotate(double err) {
+  const double max_w = p_.turn_units * p_.speed_unit_m_s * 2.0 / p_.wheel_base_m;
+  if (std::abs(err) < 0.02) {  // pivot on one wheel: finer steps
+    const int u = err > 0 ? 1 : -1;
+    return err > 0 ? WheelSpeeds{0, u} : WheelSpeeds{-u, 0};
+  }
+  return drive(0.0, std::clamp(3.0 * err, -max_w, max_w));
+}
+
+void Planner::sense() {
+  covered_cells_ += map_->cover_disc(x_, y_, cover_r_);
+  map_->mark_visited(x_, y_);
+  const double c = std::cos(th_), s = std::sin(th_);
+  for (int i = 0; i < 8; ++i) {
+    const IrSensorPose& sp = p_.ir_sensors[static_cast<std::size_t>(i)];
+    const double ox = x_ + c * sp.x_m - s * sp.y_m;
+    const double oy = y_ + s * sp.x_m + c * sp.y_m;
+    const double a = th_ + deg(sp.theta_deg);
+    const double d = ir_distance(i);
+    const double free = std::min(d, p_.ir_free_m);
+    map_->mark_seen(ox, oy, ox + free * std::cos(a), oy + free * std::sin(a));
+    if (d < p_.ir_free_m) map_->mark_obstacle(ox + d * std::cos(a), oy + d * std::sin(a));
+  }
+}
+
+void Planner::watch_diagonals() {
+  // A surface square to the motion comes closer along a diagonal beam about 1.4 times as fast
+  // as the robot moves; a wall beside stays where it is. Such a face may reach into the swept
+  // band at a corner the front beams cannot see: slow down until it is known.
+  for (std::size_t k = 0; k < 2; ++k) {
+    const double d = ir_distance(k == 0 ? 1 : 4);
+    Diagonal& g = diagonal_[k];
+    if (d >= kNone) {
+      g = Diagonal{};
+      continue;
+    }
+    if (g.d >= kNone) {
+      g.d = d;
+      g.s = odo_distance_;
+      g.closing = d < 0.012;  // appeared close: a corner entering the beam
+      continue;
+    }
+    const double travelled = odo_distance_ - g.s;
+    if (travelled < 0.002) continue;
+    g.closing = (g.d - d) / travelled > 0.8;
+    g.d = d;
+    g.s = odo_distance_;
+  }
+}
+
+bool Planner::stalled() {
+  // Against an obstacle the wheels slip: the encoders count on, the body stays. Seen from the
+  // IR: something close ahead that does not come closer while the odometry says the robot
+  // moves towards it. Then the moves since are undone in the pose.
+  Sample now{odo_distance_, x_, y_, {}};
+  for (int i = 1; i <= 4; ++i) now.d[static_cast<std::size_t>(i - 1)] = ir_distance(i);
+  history_.push_back(now);
+  if (history_.size() > 60) history_.erase(history_.begin());
+  const Sample* old = nullptr;
+  for (auto it = history_.rbegin(); it != history_.rend(); ++it)
+    if (now.s - it->s >= p_.stall_travel_m) {
+      old = &*it;
+      break;
+    }
+  if (!old) return false;
+  const double travelled = now.s - old->s;
+  bool stuck = false;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const bool front = k == 1 || k == 2;
+    // Partly lit beams (an edge) read low, so "close" is generous.
+    const double near = front ? 0.02 : 0.017;
+    if (!(now.d[k] < near && old->d[k] < near)) continue;
+    // A diagonal beam sees a wall beside at a constant distance: that is no stall.
+    if (!front && side_wall_offset(k == 0 ? 0 : 5) < kNone) continue;
+    if (old->d[k] - now.d[k] < 0.15 * travelled) stuck = true;
+  }
+  if (!stuck) return false;
+  if (p_.stall_rewind) {
+    x_ = old->x;
+    y_ = old->y;
+  }
+  history_.clear();
+  ++stalls_;
+  stalled_ = true;
+  return true;
+}
+
+double Planner::open_run_ahead(int dir) const {
+  // How far the strip can go on adding floor: columns ahead of the disc, across its band,
+  // until three in a row are all covered or known obstacle - unless open floor lies beyond
+  // them on the same line within bridge_m: driving over a covered patch costs less than
+  // coming back for what lies behind it.
+  const FloorMap& m = *map_;
+  const double cell = m.cell();
+  const int j0 = m.row(y_ - cover_r_ + 0.5 * cell), j1 = m.row(y_ + cover_r_ - 0.5 * cell);
+  const int i_front = m.col(x_ + dir * cover_r_);
+  const int band = j1 - j0 + 1;
+  const int reach = static_cast<int>(std::ceil(p_.bridge_m / cell));
+  int empty_run = 0, stop_k = -1;
+  for (int k = 0; k < reach; ++k) {
+    const int i = i_front + dir * k;
+    int open = 0, obstacle = 0;
+    for (int j = j0; j <= j1; ++j) {
+      open += m.open_floor(i, j) ? 1 : 0;
+      obstacle += m.has(i, j, FloorMap::kObstacle) ? 1 : 0;
+    }
+    if (stop_k >= 0) {
+      if (obstacle > 0) break;  // something across the line: no bridge
+      if (3 * open >= band) return 1.0;
+      continue;
+    }
+    empty_run = open == 0 ? empty_run + 1 : 0;
+    if (empty_run == 3) stop_k = k;
+  }
+  if (stop_k < 0) return 1.0;
+  return std::max(0.0, (stop_k - 2) * cell);
+}
+
 WheelSpeeds Planner::run(Action& a) {
   const double a_max = p_.decel_m_s2;
   const double cruise = p_.cruise_units * p_.speed_unit_m_s;
-  const auto rotate = [this](double err) {
-    const double max_w = p_.turn_units * p_.speed_unit_m_s * 2.0 / p_.wheel_base_m;
-    if (std::abs(err) < 0.02) {  // pivot on one wheel: finer steps
-      const int u = err > 0 ? 1 : -1;
-      return err > 0 ? WheelSpeeds{0, u} : WheelSpeeds{-u, 0};
-    }
-    return drive(0.0, std::clamp(3.0 * err, -max_w, max_w));
-  };
   const auto brake = [a_max](double dist) { return std::sqrt(2.0 * a_max * std::max(0.0, dist)); };
 
   switch (a.kind) {
@@ -126,64 +253,63 @@ WheelSpeeds Planner::run(Action& a) {
       return rotate(e);
     }
     case Kind::Strip:
-    case Kind::Vertical: {
+    case Kind::Shift: {
       const bool strip = a.kind == Kind::Strip;
       const double e = wrap(a.heading - th_);
       if (std::abs(e) > 0.2) return rotate(e);
       const double gap = gap_ahead();
-      if (gap <= p_.stop_gap_m) {
+      if (gap <= p_.stop_gap_m || stalled()) {
         outcome_ = Outcome::Blocked;
         return {};
       }
       double v = std::min(cruise, brake(gap - p_.stop_gap_m));
+      if (diagonal_[0].closing || diagonal_[1].closing)
+        v = std::min(v, p_.approach_units * p_.speed_unit_m_s);
       double off = 0.0;
       if (strip) {
+        keep_off_sides(a.hold, y_, side_clearance(1), side_clearance(-1));
         off = -a.dir * (y_ - a.hold);
-        const int col = grid_->col_of(x_);
-        for (int k = 1; k <= 4; ++k) {
-          if (grid_->state(row_, col + a.dir * k) == CellState::Unknown) continue;
-          const double edge = grid_->col_x(col + a.dir * k) - a.dir * p_.cell_m * 0.5;
-          const double dist = (edge - x_) * a.dir;
-          if (k == 1 && dist < 0.002) {
-            outcome_ = Outcome::Stopped;
-            return {};
-          }
-          v = std::min(v, brake(dist));
-          break;
-        }
-        if (a.hug && a.wall_gone && (x_ - a.end_x) * a.dir >= 0.0) {
-          outcome_ = Outcome::Stopped;
+        const double open = open_run_ahead(a.dir);
+        if (open <= 0.0005) {
+          outcome_ = Outcome::Nothing;
           return {};
         }
+        v = std::min(v, brake(open));
+        for (const int sign : {1, -1}) {
+          const bool wall = side_clearance(sign) - p_.radius_m < 0.012;
+          if (wall) a.wall_beside = true;
+        }
       } else {
-        const double remaining = (a.ty - y_) * a.dir;
+        // Close enough to a wall across the move that one more strip reaches it: go all the way
+        // (the last strip of a zigzag hugs the wall instead of leaving a sliver).
+        if (gap < 1.0) {
+          const double hug = y_ + a.dir * (gap - p_.stop_gap_m);
+          if ((hug - a.start) * a.dir <= max_spacing_ + 1e-9 && (hug - a.target) * a.dir > 0.0)
+            a.target = hug;
+        }
+        const double remaining = (a.target - y_) * a.dir;
         if (remaining < 0.0005) {
           outcome_ = Outcome::Reached;
           return {};
         }
         v = std::min(v, brake(remaining));
+        // As for strips: heading +y, sensor 5 (right) looks towards +x.
+        keep_off_sides(a.hold, x_, side_wall_offset(a.dir > 0 ? 5 : 0),
+                       side_wall_offset(a.dir > 0 ? 0 : 5));
         off = a.dir * (x_ - a.hold);
       }
-      const double want = a.heading + std::clamp(12.0 * off + wall_push(), -0.3, 0.3);
+      const double want = a.heading + std::clamp(25.0 * off + wall_push(), -0.3, 0.3);
       return drive(v, 4.0 * wrap(want - th_));
     }
     case Kind::Back: {
-      // Reverse straight out of a too-close stop (tx, ty: where it began).
-      if (gap_ahead() >= p_.stop_gap_m + 0.0005 || std::hypot(x_ - a.tx, y_ - a.ty) > 0.004 ||
-          gap_behind() < p_.stop_gap_m) {
+      // Reverse straight out of a close stop (tx, ty: where it began) to the turn gap.
+      if (std::hypot(x_ - a.tx, y_ - a.ty) >= a.target) {
         outcome_ = Outcome::Reached;
         return {};
       }
       return drive(-2.0 * p_.speed_unit_m_s, 0.0);
     }
     case Kind::Goto: {
-      if (!a.started) {  // drive along an axis: the gap estimate assumes it
-        a.started = true;
-        if (a.from_row != a.to_row)
-          a.tx = x_;
-        else
-          a.ty = y_;
-      }
       const double dx = a.tx - x_;
       const double dy = a.ty - y_;
       const double dist = std::hypot(dx, dy);
@@ -196,18 +322,19 @@ WheelSpeeds Planner::run(Action& a) {
         outcome_ = Outcome::Reached;
         return {};
       }
-      // Drive only well aligned: the gap estimate assumes the heading is along an axis.
       if (std::abs(e) > (dist < 0.01 ? 0.3 : (a.aligned ? 0.12 : 0.03))) {
         a.aligned = false;
         return rotate(e);
       }
       a.aligned = true;
       const double gap = gap_ahead();
-      if (gap <= p_.stop_gap_m) {
+      if (gap <= p_.stop_gap_m || stalled()) {
         outcome_ = Outcome::Blocked;
         return {};
       }
-      const double v = std::min({cruise, brake(gap - p_.stop_gap_m), brake(dist)});
+      double v = std::min({cruise, brake(gap - p_.stop_gap_m), brake(dist)});
+      if (diagonal_[0].closing || diagonal_[1].closing)
+        v = std::min(v, p_.approach_units * p_.speed_unit_m_s);
       return drive(v, 4.0 * (e + wall_push()));
     }
   }

@@ -1,9 +1,10 @@
 #include "planner/planner.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
+#include <deque>
 #include <numbers>
+#include <stdexcept>
 
 namespace coverd::planner {
 
@@ -12,24 +13,33 @@ constexpr double kPi = std::numbers::pi;
 double wrap(double a) {
   return std::remainder(a, 2.0 * kPi);
 }
-int sgn(int v) {
-  return (v > 0) - (v < 0);
+int sign_of(double v) {
+  return v >= 0.0 ? 1 : -1;
 }
 }  // namespace
 
-Planner::Planner(const PlannerParams& params) : p_(params) {}
+Planner::Planner(const PlannerParams& params) : p_(params) {
+  if (!(p_.radius_m > 0.0) || !(p_.wheel_base_m > 0.0) || !(p_.speed_unit_m_s > 0.0))
+    throw std::invalid_argument("planner: robot radius, wheel base and speed unit must be > 0");
+  cover_r_ = p_.radius_m - p_.cover_margin_m;
+  max_spacing_ = 2.0 * cover_r_ - p_.overlap_m;
+  spacing_ = max_spacing_;
+}
 
 void Planner::track_pose(const Readings& in) {
-  // Re-integrate the odometry's increments at the planner's corrected heading, so a heading
-  // correction also bends the position integration that follows.
+  // Re-integrate the odometry's increments at the planner's own heading, so that a heading
+  // correction also bends the positions that follow.
   const double dx = in.x_m - prev_odo_x_;
   const double dy = in.y_m - prev_odo_y_;
   const double dth = wrap(in.theta_rad - prev_odo_th_);
   const double ds = dx * std::cos(prev_odo_th_ + dth / 2) + dy * std::sin(prev_odo_th_ + dth / 2);
-  const double mid = th_ + dth / 2;
+  // The learnt curvature: unequal wheels turn a path the encoders call straight.
+  const double dth_true = dth + curvature_ * ds;
+  const double mid = th_ + dth_true / 2;
   x_ += ds * std::cos(mid);
   y_ += ds * std::sin(mid);
-  th_ = wrap(th_ + dth);
+  th_ = wrap(th_ + dth_true);
+  odo_distance_ += std::abs(ds);
   prev_odo_x_ = in.x_m;
   prev_odo_y_ = in.y_m;
   prev_odo_th_ = in.theta_rad;
@@ -42,146 +52,341 @@ WheelSpeeds Planner::step(const Readings& in) {
     x_ = prev_odo_x_ = in.x_m;
     y_ = prev_odo_y_ = in.y_m;
     th_ = prev_odo_th_ = in.theta_rad;
-    // First back down to the wall below (if near), so the first strip hugs it; the grid is
-    // anchored where that move ends.
-    mode_ = Mode::Boundary;
-    Action v;
-    v.kind = Kind::Vertical;
-    v.dir = -1;
-    v.heading = -kPi / 2;
-    v.hold = x_;
-    v.tx = y_;
-    v.ty = y_ - p_.strip_spacing_m;
-    v.initial = true;
-    push_turn(v.heading);
-    queue_.push_back(v);
+    map_.emplace(x_, y_, p_.cell_m, p_.map_half_extent_m, p_.radius_m + p_.blocked_margin_m);
+    progress_s_ = in.time_s;
+    // First back down to the wall below, if there is one near, so the first strip hugs it.
+    begin_subregion();
+    push_shift(-1, y_ - p_.radius_m, 1);
+    bootstrap_ = true;
   }
   track_pose(in);
   if (done_) return {};
-  for (int guard = 0; guard < 3 && queue_.empty(); ++guard) decide();
+  sense();
+  watch_diagonals();
+  watchdog();
+  for (int guard = 0; guard < 4 && queue_.empty() && !done_; ++guard) decide();
   if (queue_.empty()) {
     done_ = true;
+    end_subregion();
     return {};
-  }
-  if (grid_ && in.time_s - progress_check_s_ >= 1.0) {
-    // Watchdog: no new coverage for a long while means the current goal is unreachable in
-    // practice (stuck against a corner, or odometry gone wrong): give it up and replan.
-    progress_check_s_ = in.time_s;
-    const int covered = grid_->count(CellState::Covered);
-    if (covered != covered_at_check_) {
-      covered_at_check_ = covered;
-      progress_s_ = in.time_s;
-    } else if (in.time_s - progress_s_ > p_.stuck_s) {
-      progress_s_ = in.time_s;
-      if (pending_) grid_->block(pending_->next_row, pending_->next_col);
-      const auto f = grid_->nearest_frontier(row_, grid_->col_of(x_));
-      if (f) grid_->block(f->next_row, f->next_col);
-      queue_.clear();
-      pending_.reset();
-      mode_ = Mode::Travel;
-      last_ = Action{};
-      last_.kind = Kind::Back;  // decide(): plan a travel
-      decide();
-      if (queue_.empty()) {
-        done_ = true;
-        return {};
-      }
-    }
   }
   Action& a = queue_.front();
   const WheelSpeeds w = run(a);
-  if (a.kind == Kind::Strip) mark_strip(a);
+  if (a.kind == Kind::Strip) watch_sides();
+  if (a.kind == Kind::Strip && std::abs(wrap(a.heading - th_)) < 0.2) sample_headings(a.heading);
   if (!outcome_) return w;
-
-  if (a.kind == Kind::Back) {
-    outcome_.reset();
-    queue_.erase(queue_.begin());
-    return w;
-  }
-  last_ = a;
-  last_outcome_ = *outcome_;
+  const Action finished = a;
+  const Outcome outcome = *outcome_;
   outcome_.reset();
   queue_.erase(queue_.begin());
-  if (last_outcome_ == Outcome::Blocked && gap_ahead() < p_.stop_gap_m - 0.001) {
-    // Overshot: back off first, so the next move along the obstacle does not graze it.
+  history_.clear();
+  if (finished.kind == Kind::Strip || finished.kind == Kind::Shift) {
+    if (outcome == Outcome::Blocked)
+      finish_front_fit(finished.kind == Kind::Strip ? std::abs(x_ - finished.tx) : 0.0);
+    for (std::size_t k = 0; k < 2; ++k) finish_side_fit(k);
+    reset_heading_fits();
+  }
+  finish(finished, outcome);
+  return w;
+}
+
+void Planner::watch_sides() {
+  // A wall beside that disappears while sweeping: a convex corner.
+  for (int k = 0; k < 2; ++k) {
+    const int sign = k == 0 ? 1 : -1;
+    const double clear = side_clearance(sign) - p_.radius_m;
+    const bool near = clear < 0.012;
+    if (side_wall_[k] && clear > 0.03)
+      add_landmark(LandmarkKind::ConvexCorner, x_, y_ + sign * (p_.radius_m + 0.006),
+                   EdgeKind::Strip);
+    if (near) side_wall_[k] = true;
+    if (clear > 0.03) side_wall_[k] = false;
+  }
+}
+
+void Planner::finish(const Action& a, Outcome outcome) {
+  if (a.kind == Kind::Turn || a.kind == Kind::Back) return;
+  last_ = a;
+  last_outcome_ = outcome;
+  if (outcome == Outcome::Blocked) {
+    // Back off before turning: the turn and the move along the obstacle must not graze it.
     Action b;
     b.kind = Kind::Back;
+    b.target = stalled_ ? p_.stall_backoff_m : p_.turn_gap_m - p_.stop_gap_m;
+    stalled_ = false;
     b.tx = x_;
     b.ty = y_;
     queue_.insert(queue_.begin(), b);
   }
-  if (!grid_) return w;
-  const int col = grid_->col_of(x_);
-  if (last_.kind == Kind::Strip && last_outcome_ == Outcome::Blocked) {
-    grid_->block(row_, col + last_.dir);
-    correct_heading();
-    const bool corner =
-        side_clearance(1) - p_.radius_m < 0.01 || side_clearance(-1) - p_.radius_m < 0.01;
-    landmarks_.push_back({corner ? LandmarkKind::ConcaveCorner : LandmarkKind::StripEnd,
-                          x_ + last_.dir * p_.radius_m, y_});
-  } else if (last_.kind == Kind::Goto) {
-    if (last_outcome_ == Outcome::Blocked) {
-      const int r = std::clamp(grid_->row_of(y_), std::min(last_.from_row, last_.to_row),
-                               std::max(last_.from_row, last_.to_row));
-      if (last_.from_row == last_.to_row) {
-        grid_->forbid(r, col, r, col + last_.step_col);
+  switch (a.kind) {
+    case Kind::Strip: {
+      last_dir_ = a.dir;
+      if (!subregions_.empty()) {
+        Subregion& s = subregions_.back();
+        s.strips += 1;
+        s.x_min_m = std::min({s.x_min_m, x_, a.tx});
+        s.x_max_m = std::max({s.x_max_m, x_, a.tx});
+        s.y_min_m = std::min(s.y_min_m, y_);
+        s.y_max_m = std::max(s.y_max_m, y_);
+      }
+      if (outcome == Outcome::Blocked) {
+        const bool corner =
+            side_clearance(1) - p_.radius_m < 0.01 || side_clearance(-1) - p_.radius_m < 0.01;
+        add_landmark(corner ? LandmarkKind::ConcaveCorner : LandmarkKind::StripEnd,
+                     x_ + a.dir * p_.radius_m, y_, EdgeKind::Strip);
+      }
+      return;
+    }
+    case Kind::Goto:
+      if (outcome == Outcome::Blocked) {
+        queue_.clear();  // replan around what stopped it
+        ++failed_plans_;
+      }
+      return;
+    default:
+      return;
+  }
+}
+
+void Planner::decide() {
+  switch (last_.kind) {
+    case Kind::Strip:
+      after_strip(last_dir_);
+      return;
+    case Kind::Shift:
+      after_shift(last_);
+      return;
+    case Kind::Goto:
+      if (last_outcome_ == Outcome::Reached) {
+        at_target();
       } else {
-        const int dr = sgn(last_.to_row - last_.from_row);
-        grid_->forbid(r == last_.to_row ? r - dr : r, col, r == last_.to_row ? r : r + dr, col);
+        plan_travel();
       }
-      row_ = r;
-      // Whatever the map says, a frontier that keeps failing is given up.
-      if (++failed_gotos_ > 20 && pending_) {
-        grid_->block(pending_->next_row, pending_->next_col);
-        failed_gotos_ = 0;
-      }
-      queue_.clear();
-      pending_.reset();
+      return;
+    default:
+      plan_travel();
+      return;
+  }
+}
+
+bool Planner::shift_failed_near(double x, double y, int v) const {
+  return std::any_of(failed_shifts_.begin(), failed_shifts_.end(), [&](const FailedShift& f) {
+    return f.v == v && std::abs(f.x - x) < 0.02 && std::abs(f.y - y) < 0.01;
+  });
+}
+
+void Planner::after_strip(int dir) {
+  // Zigzag: the next strip beside this one if it adds floor near here, first on the side the
+  // zigzag came from (floor left behind it, such as the far side of an obstacle that the
+  // sweep has just passed, is cheapest to take now), then on the side it is going; otherwise
+  // travel.
+  const FloorMap& m = *map_;
+  for (const int v : {-vdir_, vdir_}) {
+    if (shift_failed_near(x_, y_, v)) continue;
+    const double y_next = y_ + v * spacing_;
+    const double x_a = x_ + dir * cover_r_, x_b = x_ - dir * 0.08;
+    const double y_a = y_ + v * (cover_r_ + 0.5 * m.cell()), y_b = y_next + v * cover_r_;
+    const int open = m.open_beyond(x_a, x_b, y_a, y_b);
+    const double box_cells = std::abs((x_a - x_b) * (y_b - y_a)) / (m.cell() * m.cell());
+    if (open < std::max(6.0, (v == vdir_ ? 0.1 : 0.25) * box_cells)) continue;
+    vdir_ = v;
+    push_shift(v, y_next, -dir);
+    return;
+  }
+  plan_travel();
+}
+
+void Planner::after_shift(const Action& shift) {
+  const double moved = std::abs(y_ - shift.start);
+  if (bootstrap_ || last_outcome_ == Outcome::Reached || moved >= 0.003) {
+    bootstrap_ = false;
+    push_strip(shift.next_dir);
+    // Stopped by something across the move: hold the strip a little off it, never into it
+    // (a corner it stopped at may be out of every beam's sight).
+    if (last_outcome_ == Outcome::Blocked) queue_.back().hold -= shift.dir * p_.keep_gap_m;
+    return;
+  }
+  failed_shifts_.push_back({x_, y_, shift.dir});
+  after_strip(-shift.next_dir);
+}
+
+void Planner::at_target() {
+  // Place a strip over the open floor of the column through the robot: beside the covered floor
+  // (with the usual overlap) or, where the open interval is narrower than a strip, centred on it.
+  const FloorMap& m = *map_;
+  const double cell = m.cell();
+  const auto open_along = [&](int dir, double y) {
+    return m.open_in_box(x_, x_ + dir * 0.1, y - cover_r_, y + cover_r_, false);
+  };
+  // The column a little way along the strip to come: the robot's own arrival has swept the
+  // column it stands in.
+  const int guess = open_along(1, y_) >= open_along(-1, y_) ? 1 : -1;
+  const int i = m.col(x_ + guess * 0.05);
+  const double reach = cover_r_ + max_spacing_;
+  const int j_lo = m.row(y_ - reach), j_hi = m.row(y_ + reach);
+  int best_a = 0, best_b = -1;
+  double best_dist = 1e9;
+  for (int j = j_lo; j <= j_hi; ++j) {
+    if (!m.open_floor(i, j)) continue;
+    if (j == j_lo)  // the whole interval, also below the window
+      while (j > j_lo - 200 && m.open_floor(i, j - 1)) --j;
+    int e = j;
+    while (e + 1 <= j_hi + 200 && m.open_floor(i, e + 1)) ++e;
+    const double a = m.y_of(j) - 0.5 * cell, b = m.y_of(e) + 0.5 * cell;
+    const double dist = y_ < a ? a - y_ : (y_ > b ? y_ - b : 0.0);
+    if (e - j + 1 >= 2 && dist < best_dist) {
+      best_dist = dist;
+      best_a = j;
+      best_b = e;
+    }
+    j = e;
+  }
+  double y_s = y_;
+  if (best_b >= best_a) {
+    const double a = m.y_of(best_a) - 0.5 * cell, b = m.y_of(best_b) + 0.5 * cell;
+    // Start beside the edge nearer the robot (it came over the covered floor there) and
+    // zigzag away from it.
+    const bool from_below = std::abs(y_ - a) <= std::abs(y_ - b);
+    if (b - a <= 2.0 * cover_r_) {
+      y_s = 0.5 * (a + b);
+    } else if (from_below) {
+      y_s = a - p_.overlap_m + cover_r_;
+      vdir_ = 1;
     } else {
-      row_ = last_.to_row;
+      y_s = b + p_.overlap_m - cover_r_;
+      vdir_ = -1;
     }
+    y_s = std::clamp(y_s, y_ - reach, y_ + reach);
   }
-  return w;
-}
-
-void Planner::sample_heading(double axis) {
-  // Approaching a wall across the strip (the tray is rectilinear): the two front sensors'
-  // distances differ by their lateral spacing times the heading error. Sampled in the curve's
-  // steep part, averaged over the approach against IR noise.
-  const int r2 = in_.ir[2], r3 = in_.ir[3];
-  if (r2 < 150 || r3 < 150 || r2 > 700 || r3 > 700) return;
-  const double lateral = p_.ir_sensors[2].y_m - p_.ir_sensors[3].y_m;
-  const double delta = (ir_distance(2) - ir_distance(3)) / lateral;
-  if (std::abs(delta) > 0.15) return;
-  heading_err_sum_ += wrap(axis + delta - th_);
-  ++heading_samples_;
-}
-
-void Planner::correct_heading() {
-  if (heading_samples_ >= 4)
-    th_ = wrap(th_ + p_.heading_gain * heading_err_sum_ / heading_samples_);
-  heading_err_sum_ = 0.0;
-  heading_samples_ = 0;
-}
-
-void Planner::mark_strip(Action& a) {
-  const int col = grid_->col_of(x_);
-  sample_heading(a.heading);
-  if (!a.hug) {
-    grid_->cover(row_, col, x_, y_);
+  const int plus = open_along(1, y_s), minus = open_along(-1, y_s);
+  const int dir = plus == minus ? -last_dir_ : (plus > minus ? 1 : -1);
+  begin_subregion();
+  if (std::abs(y_s - y_) > 0.002) {
+    push_shift(sign_of(y_s - y_), y_s, dir);
   } else {
-    const double reach = std::abs(grid_->row_y(row_) - a.hold) + p_.radius_m + 0.003;
-    const bool present = side_clearance(a.side) < reach;
-    if (present && !a.wall_gone) grid_->cover(row_, col, x_, y_);
-    if (!present && !a.wall_gone) {
-      a.wall_gone = true;
-      a.end_x = x_ + a.dir * (p_.radius_m + 0.004);
-      landmarks_.push_back({LandmarkKind::ConvexCorner, x_, y_ + a.side * reach});
+    push_strip(dir);
+  }
+}
+
+void Planner::plan_travel() {
+  end_subregion();
+  FloorMap& m = *map_;
+  const int n = m.size();
+  const int si = m.col(x_), sj = m.row(y_);
+  const double min_gain = p_.min_gain_m2 / (m.cell() * m.cell());
+  // Blocked cells right around the robot are passable: it stands there, close to a wall.
+  const int escape = 2;
+  const auto passable = [&m, si, sj](int i, int j) {
+    const std::uint8_t f = m.at(i, j);
+    const bool near_start = std::abs(i - si) <= escape && std::abs(j - sj) <= escape;
+    // Where the centre has been, it can go again.
+    if (f & FloorMap::kVisited) return true;
+    return (near_start || (f & FloorMap::kBlocked) == 0) && (f & FloorMap::kCovered) != 0;
+  };
+  // Breadth-first over covered floor the centre can be on, nearest first: travel never cuts
+  // through floor still to sweep (its swath would break that floor up into odd pieces).
+  std::vector<int> parent(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), -1);
+  const auto key = [n](int i, int j) { return j * n + i; };
+  std::deque<int> open;
+  open.push_back(key(si, sj));
+  parent[static_cast<std::size_t>(key(si, sj))] = key(si, sj);
+  std::vector<int> dist(parent.size(), 0);
+  // Every place that still adds floor is a candidate; the nearest wins, but floor ahead of the
+  // sweep (the overall direction across the strips, +y from the start) counts as farther: what
+  // the sweep has left behind is cheapest to take now, what lies ahead will be met on the way.
+  int found = -1;
+  double best = 1e18;
+  while (!open.empty()) {
+    const int k = open.front();
+    open.pop_front();
+    const int i = k % n, j = k / n;
+    const double d = dist[static_cast<std::size_t>(k)] * m.cell();
+    if (d >= best) break;
+    if (m.gain_at(m.x_of(i), m.y_of(j), cover_r_) >= min_gain) {
+      const double ahead = std::max(0.0, sweep_dir_ * (m.y_of(j) - y_));
+      const double score = d + p_.ahead_weight * ahead;
+      if (score < best) {
+        best = score;
+        found = k;
+      }
+    }
+    static constexpr int kDi[4] = {1, -1, 0, 0}, kDj[4] = {0, 0, 1, -1};
+    for (int e = 0; e < 4; ++e) {
+      const int ni = i + kDi[e], nj = j + kDj[e];
+      if (!m.inside(ni, nj) || !passable(ni, nj)) continue;
+      auto& p = parent[static_cast<std::size_t>(key(ni, nj))];
+      if (p >= 0) continue;
+      p = k;
+      dist[static_cast<std::size_t>(key(ni, nj))] = dist[static_cast<std::size_t>(k)] + 1;
+      open.push_back(key(ni, nj));
     }
   }
-  for (const int sign : {1, -1})
-    if (side_clearance(sign) - p_.radius_m < p_.hug_gap_m) grid_->block(row_ + sign, col);
-  if (gap_behind() < p_.stop_gap_m + 0.004) grid_->block(row_, col - a.dir);
+  if (found < 0) return;  // nothing left: done
+  std::vector<std::pair<double, double>> path;
+  for (int k = found; k != key(si, sj); k = parent[static_cast<std::size_t>(k)])
+    path.emplace_back(m.x_of(k % n), m.y_of(k / n));
+  std::reverse(path.begin(), path.end());
+  target_ = path.empty() ? std::make_pair(x_, y_) : path.back();
+  add_landmark(LandmarkKind::Unexplored, target_->first, target_->second, EdgeKind::Travel);
+  landmarks_.back().visited = false;
+  target_landmark_ = static_cast<int>(landmarks_.size()) - 1;
+  if (path.empty()) {
+    last_.kind = Kind::Goto;
+    last_outcome_ = Outcome::Reached;
+    at_target();
+    return;
+  }
+  // Straight legs: from each waypoint, the farthest later one in line of sight.
+  const auto clear_line = [&](double x0, double y0, double x1, double y1) {
+    const double len = std::hypot(x1 - x0, y1 - y0);
+    const int steps = static_cast<int>(std::ceil(len / (0.5 * m.cell())));
+    for (int s = 1; s <= steps; ++s) {
+      const double f = static_cast<double>(s) / steps;
+      if (!passable(m.col(x0 + f * (x1 - x0)), m.row(y0 + f * (y1 - y0)))) return false;
+    }
+    return true;
+  };
+  mode_ = Mode::Travel;
+  double cx = x_, cy = y_;
+  std::size_t k = 0;
+  while (k < path.size()) {
+    std::size_t far = k;
+    for (std::size_t q = path.size(); q-- > k;) {
+      if (clear_line(cx, cy, path[q].first, path[q].second)) {
+        far = q;
+        break;
+      }
+    }
+    Action g;
+    g.kind = Kind::Goto;
+    g.tx = path[far].first;
+    g.ty = path[far].second;
+    queue_.push_back(g);
+    cx = g.tx;
+    cy = g.ty;
+    k = far + 1;
+  }
+}
+
+void Planner::watchdog() {
+  if (covered_cells_ != covered_cells_at_progress_) {
+    covered_cells_at_progress_ = covered_cells_;
+    progress_s_ = in_.time_s;
+    failed_plans_ = 0;
+    return;
+  }
+  if (in_.time_s - progress_s_ < p_.stuck_s && failed_plans_ < 12) return;
+  // No new floor for a long while, or travel that keeps failing: give the goal up.
+  progress_s_ = in_.time_s;
+  failed_plans_ = 0;
+  const double gx = target_ ? target_->first : x_, gy = target_ ? target_->second : y_;
+  FloorMap& m = *map_;
+  const int k = static_cast<int>(std::ceil(cover_r_ / m.cell()));
+  for (int dj = -k; dj <= k; ++dj)
+    for (int di = -k; di <= k; ++di) m.abandon(m.col(gx) + di, m.row(gy) + dj);
+  queue_.clear();
+  last_.kind = Kind::Back;  // decide(): travel
+  plan_travel();
 }
 
 void Planner::push_turn(double heading) {
@@ -191,171 +396,70 @@ void Planner::push_turn(double heading) {
   queue_.push_back(t);
 }
 
-void Planner::begin_strip(int dir, bool hug, int side) {
-  heading_err_sum_ = 0.0;
-  heading_samples_ = 0;
-  mode_ = hug ? Mode::Boundary : Mode::Normal;
+void Planner::push_strip(int dir) {
+  mode_ = Mode::Normal;
+  side_wall_ = {false, false};
   Action s;
   s.kind = Kind::Strip;
   s.heading = dir > 0 ? 0.0 : kPi;
   s.dir = dir;
-  s.hug = hug;
-  s.side = side;
   s.hold = y_;
+  s.tx = x_;
   push_turn(s.heading);
   queue_.push_back(s);
 }
 
-void Planner::enter_row(int row, int dir) {
-  const double ty = grid_->row_y(row);
-  if (std::abs(ty - y_) < 0.002) {
-    row_ = row;
-    begin_strip(dir, false, 1);
-    return;
+void Planner::push_shift(int v, double target_y, int next_dir) {
+  // Never into floor the map already knows the centre cannot reach (an obstacle seen within a
+  // radius): the move would end against it, maybe at a corner no beam sees.
+  const FloorMap& m = *map_;
+  const double step = 0.5 * m.cell();
+  const double clear = p_.radius_m - p_.shift_check_slack_m;
+  for (double y = y_ + v * 2.0 * m.cell(); (target_y - y) * v > 0.0; y += v * step) {
+    if (m.obstacle_within(x_, y, clear)) {
+      target_y = y - v * step;
+      break;
+    }
   }
   mode_ = Mode::Boundary;
-  Action v;
-  v.kind = Kind::Vertical;
-  v.dir = ty > y_ ? 1 : -1;
-  v.heading = v.dir * kPi / 2;
-  v.hold = x_;
-  v.tx = y_;  // where the move started
-  v.ty = ty;
-  v.from_row = row_;
-  v.to_row = row;
-  v.next_dir = dir;
-  push_turn(v.heading);
-  queue_.push_back(v);
+  Action s;
+  s.kind = Kind::Shift;
+  s.heading = v * kPi / 2;
+  s.dir = v;
+  s.hold = x_;
+  s.start = y_;
+  s.target = target_y;
+  s.next_dir = next_dir;
+  push_turn(s.heading);
+  queue_.push_back(s);
 }
 
-void Planner::arrive(const Frontier& f) {
-  row_ = f.row;
-  failed_gotos_ = 0;
-  if (f.next_row == f.row) {
-    enter_row(f.row, sgn(f.next_col - f.col));
-    return;
+void Planner::add_landmark(LandmarkKind kind, double x, double y, EdgeKind via) {
+  if (!landmarks_.empty()) {
+    const int from = static_cast<int>(landmarks_.size()) - 1;
+    edges_.push_back({from, from + 1, via, odo_distance_ - edge_start_distance_});
   }
-  const bool plus = grid_->state(f.next_row, f.next_col + 1) == CellState::Unknown;
-  const bool minus = grid_->state(f.next_row, f.next_col - 1) == CellState::Unknown;
-  const int dir = plus == minus ? -last_dir_ : (plus ? 1 : -1);
-  enter_row(f.next_row, dir);
+  landmarks_.push_back({kind, x, y, true});
+  edge_start_distance_ = odo_distance_;
 }
 
-void Planner::plan_travel() {
-  auto f = grid_->nearest_frontier(row_, grid_->col_of(x_));
-  // The same frontier again without moving: it cannot be reached from here; give it up.
-  for (int guard = 0; f && guard < 100; ++guard) {
-    const std::array<int, 4> key{f->row, f->col, f->next_row, f->next_col};
-    const bool same = key == last_frontier_ && std::hypot(x_ - plan_x_, y_ - plan_y_) < 0.005;
-    repeats_ = same ? repeats_ + 1 : 0;
-    last_frontier_ = key;
-    plan_x_ = x_;
-    plan_y_ = y_;
-    if (repeats_ < 3) break;
-    grid_->forbid(f->row, f->col, f->next_row, f->next_col);
-    grid_->block(f->next_row, f->next_col);
-    repeats_ = 0;
-    f = grid_->nearest_frontier(row_, grid_->col_of(x_));
-  }
-  // Plans that never add coverage: give their frontiers up one by one (termination).
-  const int covered = grid_->count(CellState::Covered);
-  stale_plans_ = covered == covered_at_plan_ ? stale_plans_ + 1 : 0;
-  covered_at_plan_ = covered;
-  while (f && stale_plans_ > 12) {
-    grid_->forbid(f->row, f->col, f->next_row, f->next_col);
-    grid_->block(f->next_row, f->next_col);
-    stale_plans_ -= 2;
-    f = grid_->nearest_frontier(row_, grid_->col_of(x_));
-  }
-  if (!f) return;
-  if (f->path.empty()) {
-    arrive(*f);
-    return;
-  }
-  mode_ = Mode::Travel;
-  pending_ = f;
-  std::pair<int, int> prev{row_, grid_->col_of(x_)};
-  std::pair<int, int> seg_start = prev;
-  for (std::size_t i = 0; i < f->path.size(); ++i) {
-    const auto cur = f->path[i];
-    const bool last = i + 1 == f->path.size();
-    const auto next = last ? cur : f->path[i + 1];
-    const bool turn = last || (next.first - cur.first != cur.first - prev.first) ||
-                      (next.second - cur.second != cur.second - prev.second);
-    if (turn) {
-      Action g;
-      g.kind = Kind::Goto;
-      g.travel = true;
-      g.tx = grid_->at(cur.first, cur.second).x_m;
-      g.ty = grid_->at(cur.first, cur.second).y_m;
-      g.from_row = seg_start.first;
-      g.to_row = cur.first;
-      g.step_col = sgn(cur.second - seg_start.second);
-      queue_.push_back(g);
-      seg_start = cur;
-    }
-    prev = cur;
-  }
+void Planner::begin_subregion() {
+  if (target_landmark_ >= 0) landmarks_[static_cast<std::size_t>(target_landmark_)].visited = true;
+  target_landmark_ = -1;
+  end_subregion();
+  Subregion s;
+  s.x_min_m = s.x_max_m = x_;
+  s.y_min_m = s.y_max_m = y_;
+  subregions_.push_back(s);
+  subregion_cells0_ = covered_cells_;
 }
 
-void Planner::decide() {
-  if (!grid_) {
-    grid_.emplace(x_, y_, p_.strip_spacing_m, p_.cell_m, p_.map_half_extent_m);
-    row_ = grid_->row_of(y_);
-    begin_strip(1, false, 1);
-    return;
-  }
-  const int col = grid_->col_of(x_);
-  switch (last_.kind) {
-    case Kind::Strip:
-      last_dir_ = last_.dir;
-      if (last_.hug && last_.wall_gone) {
-        enter_row(row_, last_.dir);
-        return;
-      }
-      if (grid_->state(row_ + 1, col) == CellState::Unknown) {
-        enter_row(row_ + 1, -last_.dir);
-        return;
-      }
-      plan_travel();
-      return;
-    case Kind::Vertical: {
-      if (last_outcome_ == Outcome::Reached) {
-        row_ = last_.to_row;
-        begin_strip(last_.next_dir, false, 1);
-        return;
-      }
-      const double moved = std::abs(y_ - last_.tx);
-      if (moved >= 0.003) {
-        row_ = last_.to_row;
-        begin_strip(last_.next_dir, true, last_.dir);
-        return;
-      }
-      if (last_.from_row != last_.to_row) {
-        grid_->block(last_.to_row, col);
-      } else {
-        grid_->cover(row_, col, x_, y_);  // as close to the row as this column allows
-        begin_strip(last_.next_dir, true, last_.dir);
-        return;
-      }
-      row_ = last_.from_row;
-      plan_travel();
-      return;
-    }
-    case Kind::Goto:
-      if (last_outcome_ == Outcome::Reached && pending_ && queue_.empty()) {
-        const Frontier f = *pending_;
-        pending_.reset();
-        arrive(f);
-        return;
-      }
-      plan_travel();
-      return;
-    case Kind::Turn:
-    case Kind::Back:
-      plan_travel();
-      return;
-  }
+void Planner::end_subregion() {
+  if (subregions_.empty() || subregions_.back().state == SubregionState::Covered) return;
+  Subregion& s = subregions_.back();
+  s.state = SubregionState::Covered;
+  s.area_m2 = (covered_cells_ - subregion_cells0_) * p_.cell_m * p_.cell_m;
+  if (s.strips == 0) subregions_.pop_back();
 }
 
 }  // namespace coverd::planner

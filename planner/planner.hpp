@@ -1,14 +1,15 @@
 #pragma once
-// The coverage planner: boustrophedon strips along x, driven by IR readings and the odometry
+// The coverage planner: zigzags of strips along x, driven by the 8 IR readings and the odometry
 // pose, returning wheel speeds. No I/O, no clock of its own (time comes in the readings), never
-// sees the world. Thread-bound: one owner calls step() once per control cycle.
+// sees the world: what it knows of the floor it has sensed itself (planner/DESIGN.md).
+// Thread-bound: one owner calls step() once per control cycle.
 
 #include <array>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include "planner/strip_grid.hpp"
+#include "planner/floor_map.hpp"
 
 namespace coverd::planner {
 
@@ -18,36 +19,52 @@ struct IrSensorPose {
   double theta_deg = 0.0;  // beam direction, counter-clockwise from forward
 };
 
-// What the planner needs of the robot and of its own tuning. Defaults: the Khepera I of the paper
-// (the same figures as config::RobotParams, mirrored so the planner depends only on its inputs).
+// What the planner needs of the robot and of its own tuning. The robot's figures have no
+// defaults here: the caller fills them from the configuration (daemon::planner_params).
 struct PlannerParams {
-  double radius_m = 0.0265;
-  double wheel_base_m = 0.053;
-  double speed_unit_m_s = 0.008;  // one unit of the D command
-  std::array<IrSensorPose, 8> ir_sensors{{{0.010, 0.024, 90.0},
-                                          {0.019, 0.017, 45.0},
-                                          {0.025, 0.006, 0.0},
-                                          {0.025, -0.006, 0.0},
-                                          {0.019, -0.017, -45.0},
-                                          {0.010, -0.024, -90.0},
-                                          {-0.024, -0.010, 180.0},
-                                          {-0.024, 0.010, 180.0}}};
+  double radius_m = 0.0;
+  double wheel_base_m = 0.0;
+  double speed_unit_m_s = 0.0;  // one unit of the D command
+  std::array<IrSensorPose, 8> ir_sensors{};
   // IR calibration: reading against a white wall at ir_knot_mm[i] (decreasing readings).
   std::array<double, 10> ir_knot_mm{0, 2, 4, 6, 8, 10, 15, 20, 30, 40};
   std::array<double, 10> ir_knot_value{1023, 1005, 950, 860, 740, 600, 360, 220, 80, 18};
-  int ir_floor = 25;               // readings below this are noise: nothing seen
-  double strip_spacing_m = 0.049;  // <= diameter: overlap between strips
-  double cell_m = 0.01;            // grid cell along x
-  double map_half_extent_m = 2.0;  // the grid spans +-this around the start
-  double stop_gap_m = 0.0025;      // stop this far from what is ahead
-  double keep_gap_m = 0.002;       // steer away from a wall beside closer than this
-  double hug_gap_m = 0.004;        // a wall this close beside: the next strip is blocked
-  double decel_m_s2 = 0.12;        // braking planned below the robot's acceleration
-  int cruise_units = 12;
+  int ir_floor = 25;                 // readings below this are noise: nothing seen
+  double ir_half_angle_deg = 15.0;   // half the width of a beam
+  double ir_free_m = 0.025;          // a beam that sees nothing vouches for this much free floor
+  double cover_margin_m = 0.0005;    // the disc counted as covered: radius minus this
+  double overlap_m = 0.0005;         // least overlap of neighbouring strips' counted discs
+  double cell_m = 0.005;             // floor map cell
+  double map_half_extent_m = 1.5;    // the map spans +-this around the start
+  double stop_gap_m = 0.0008;        // stop this far from what is ahead
+  double turn_gap_m = 0.0008;        // back off to this before turning away from a stop
+  double follow_band_m = 0.008;      // a wall beside nearer than keep gap + this is followed
+  double keep_gap_m = 0.0005;        // steer away from a wall beside closer than this
+  double blocked_margin_m = -0.001;  // the centre keeps radius + this from an obstacle cell
+  double decel_m_s2 = 0.12;          // braking planned below the robot's acceleration
+  int cruise_units = 9;
   int turn_units = 4;
-  double stuck_s = 20.0;  // no new coverage this long: give the current goal up
-  // Share of the heading error, measured against a wall across the strip, applied at the stop.
-  double heading_gain = 0.7;
+  int approach_units = 3;       // while a face closes in along a diagonal beam
+  double bridge_m = 0.12;       // a strip crosses covered floor this long to reach open floor
+  double min_gain_m2 = 0.0006;  // travel only where the disc adds this much seen floor
+  double ahead_weight = 3.0;    // travel: metres of cost per metre a goal lies ahead of the zigzag
+  // Heading from walls: readings in this band are used (the curve is steep there).
+  int heading_min_reading = 150;
+  int heading_max_reading = 980;
+  double heading_baseline_m = 0.04;    // a side wall's fit spans this much travel
+  double heading_steady_rad = 0.02;    // a side fit needs the heading this steady
+  double heading_residual_m = 0.0008;  // rms off the fitted line: more is no straight wall
+  double side_heading_gain = 0.6;
+  double front_heading_gain = 0.5;
+  double curvature_gain = 0.4;
+  double drift_overlap = 1.0;  // extra strip overlap per metre of estimated drift
+  double max_extra_overlap_m = 0.012;
+  double max_curvature = 0.5;          // rad/m: wheels differing by 2.6 % at most
+  double shift_check_slack_m = 0.003;  // a shift stops short of obstacle cells within r - this
+  double stall_backoff_m = 0.004;      // reverse this far out of a stall before the next move
+  bool stall_rewind = false;      // undo the travel judged slipped (off: a false stall costs more)
+  double stall_travel_m = 0.004;  // odometry travel over which a stall is judged
+  double stuck_s = 40.0;          // no new coverage this long: give the current goal up
 };
 
 struct Readings {
@@ -63,23 +80,36 @@ struct WheelSpeeds {
   int right = 0;
 };
 
+// Normal: sweeping strips; Boundary: moving along a border between strips or hugging it;
+// Travel: going to the nearest place with floor left to cover.
 enum class Mode { Normal, Boundary, Travel };
-enum class LandmarkKind { StripEnd, ConcaveCorner, ConvexCorner };
-enum class SubregionState { Unfinished, Covered };
+enum class LandmarkKind { StripEnd, ConcaveCorner, ConvexCorner, Unexplored };
+enum class EdgeKind { Strip, Boundary, Travel };
+enum class SubregionState { Active, Covered };
 
+// A node of the planar graph: a place the robot recognised by its IR readings (or, for
+// Unexplored, a place it means to go to). Coordinates in the planner's corrected frame.
 struct Landmark {
   LandmarkKind kind = LandmarkKind::StripEnd;
-  double x_m = 0.0;  // corrected odometry frame
+  double x_m = 0.0;
   double y_m = 0.0;
+  bool visited = true;  // Unexplored nodes: reached yet
 };
 
-// Boustrophedon cells: runs of strips whose covered intervals continue one another.
+// A travel between two landmarks: the motion that joined them and its odometry length.
+struct GraphEdge {
+  int from = 0;
+  int to = 0;
+  EdgeKind kind = EdgeKind::Strip;
+  double length_m = 0.0;
+};
+
+// One zigzag: the strips swept one after another without a travel in between.
 struct Subregion {
-  int first_row = 0;
-  int last_row = 0;
-  double x_min_m = 0.0;
-  double x_max_m = 0.0;
-  SubregionState state = SubregionState::Unfinished;
+  int strips = 0;
+  double x_min_m = 0.0, x_max_m = 0.0, y_min_m = 0.0, y_max_m = 0.0;
+  double area_m2 = 0.0;  // floor counted as covered while sweeping it
+  SubregionState state = SubregionState::Active;
 };
 
 struct Snapshot {
@@ -87,91 +117,149 @@ struct Snapshot {
   bool done = false;
   double x_m = 0.0, y_m = 0.0, theta_rad = 0.0;  // corrected pose
   std::string action;
+  double spacing_m = 0.0;  // between neighbouring strips
   std::vector<Landmark> landmarks;
+  std::vector<GraphEdge> edges;
   std::vector<Subregion> subregions;
-  int covered_cells = 0, blocked_cells = 0;
+  double covered_m2 = 0.0, obstacle_m2 = 0.0;  // from the planner's own map
 };
 
 class Planner {
  public:
-  explicit Planner(const PlannerParams& params = {});
+  // Throws std::invalid_argument when the robot's figures are missing or not positive.
+  explicit Planner(const PlannerParams& params);
 
   WheelSpeeds step(const Readings& in);
   bool done() const { return done_; }
   Mode mode() const { return mode_; }
   Snapshot snapshot() const;
-  const StripGrid& grid() const { return *grid_; }
+  const FloorMap* map() const { return map_ ? &*map_ : nullptr; }
 
  private:
-  enum class Kind { Turn, Strip, Vertical, Goto, Back };
-  enum class Outcome { Reached, Blocked, Stopped };
+  enum class Kind { Turn, Strip, Shift, Goto, Back };
+  enum class Outcome { Reached, Blocked, Nothing };  // Nothing: no new floor ahead
   struct Action {
     Kind kind = Kind::Turn;
-    double heading = 0.0;  // Turn; Strip and Vertical: the axis heading
-    double tx = 0.0;       // Goto target; Vertical target y in ty
-    double ty = 0.0;
-    int dir = 1;          // Strip: +1 towards +x, -1 towards -x; Vertical: +1 towards +y
-    bool hug = false;     // Strip along a wall beside (the wall's disappearance ends it)
-    bool travel = false;  // part of a Travel path
-    double hold = 0.0;    // Strip: y held; Vertical: x held
-    double end_x = 0.0;   // hug: where to stop once the wall has gone
-    bool wall_gone = false;
-    bool initial = false;  // Vertical: the first move, before the grid exists
-    bool aligned = false;
-    bool started =
-        false;         // Goto: the held coordinate is set  // Goto: heading settled on the target
-    int side = 1;      // hug: the wall's side (+1 towards +y)
-    int next_dir = 1;  // Vertical: the strip's direction once the row is entered
-    int from_row = 0, to_row = 0, step_col = 0;  // Vertical and Goto: grid transit
+    double heading = 0.0;       // Turn; Strip and Shift: the axis heading
+    int dir = 1;                // Strip: +1 towards +x; Shift: +1 towards +y
+    double hold = 0.0;          // Strip: y held; Shift: x held
+    double target = 0.0;        // Shift: y to reach; Back: how far
+    double start = 0.0;         // Shift: y where it began
+    double tx = 0.0, ty = 0.0;  // Goto target; Back: where it began
+    int next_dir = 1;           // Shift: the strip that follows
+    bool aligned = false;       // Goto: heading settled on the target
+    bool wall_beside = false;   // Strip: a wall was seen beside (for convex corners)
   };
 
-  double ir_distance(int sensor) const;   // metres from the sensor, or a large value
-  double gap_ahead() const;               // free travel of the disc straight ahead
-  double side_clearance(int sign) const;  // wall distance from the centre towards +-y
-  double gap_behind() const;
+  // Sensing (motion.cpp).
+  double ir_distance(int sensor) const;       // metres from the sensor, or a large value
+  double gap_ahead() const;                   // free travel of the disc straight ahead
+  double side_clearance(int sign) const;      // wall distance from the centre towards +-y
+  double side_wall_offset(int sensor) const;  // lateral distance of what sensor 0 or 5 sees
   double wall_push() const;
+  void keep_off_sides(double& hold, double pos, double plus_wall, double minus_wall) const;
+  void sense();  // the readings into the floor map
+  void watch_diagonals();
+  void reset_heading_fits();
+  void sample_headings(double axis);
+  void finish_side_fit(std::size_t k);
+  void finish_front_fit(double strip_length);
+  void apply_heading_fix(double error, double gain);
+  bool stalled();  // also undoes the slipped moves in the pose
+  // Motion (motion.cpp).
   WheelSpeeds drive(double v_m_s, double omega);
-  WheelSpeeds run(Action& a);  // also sets outcome_ when the action ends
-  void mark_strip(Action& a);
-  void sample_heading(double axis);
-  void correct_heading();
-  void arrive(const Frontier& f);
+  WheelSpeeds rotate(double err);
+  WheelSpeeds run(Action& a);            // sets outcome_ when the action ends
+  double open_run_ahead(int dir) const;  // metres of the strip ahead that still add floor
+
+  // Decisions (planner.cpp).
   void track_pose(const Readings& in);
   void decide();
-  void enter_row(int row, int dir);
-  void push_turn(double heading);
-  void begin_strip(int dir, bool hug, int side);
+  void finish(const Action& a, Outcome outcome);
+  void watch_sides();
+  void after_strip(int dir);
+  void after_shift(const Action& shift);
+  void at_target();
   void plan_travel();
+  void watchdog();
+  bool shift_failed_near(double x, double y, int v) const;
+  void push_turn(double heading);
+  void push_strip(int dir);
+  void push_shift(int v, double target_y, int next_dir);
+  void add_landmark(LandmarkKind kind, double x, double y, EdgeKind via);
+  void begin_subregion();
+  void end_subregion();
 
   PlannerParams p_;
-  std::optional<StripGrid> grid_;
+  double cover_r_ = 0.0;      // radius of the disc counted as covered
+  double spacing_ = 0.0;      // between neighbouring strips
+  double max_spacing_ = 0.0;  // the most that still leaves no gap
+  std::optional<FloorMap> map_;
   Readings in_;
   double x_ = 0.0, y_ = 0.0, th_ = 0.0;  // corrected pose
-  double heading_offset_ = 0.0;
+  double prev_odo_x_ = 0.0, prev_odo_y_ = 0.0, prev_odo_th_ = 0.0;
+  double odo_distance_ = 0.0;
   std::vector<Action> queue_;  // front is current
   std::optional<Outcome> outcome_;
-  Action last_;
-  Outcome last_outcome_ = Outcome::Reached;
-  std::optional<Frontier> pending_;
   Mode mode_ = Mode::Normal;
   bool done_ = false;
   bool started_ = false;
-  int row_ = 0;
-  int last_dir_ = -1;
-  double prev_odo_x_ = 0.0, prev_odo_y_ = 0.0, prev_odo_th_ = 0.0;
-  std::vector<Landmark> landmarks_;
+  bool bootstrap_ = false;  // the first move, down to a wall below
+  Action last_;             // the last strip, shift or travel leg that ended
+  Outcome last_outcome_ = Outcome::Reached;
+  std::array<bool, 2> side_wall_{};  // a wall beside (+y, -y) during the current strip
+  int vdir_ = 1;                     // the current zigzag's direction across the strips
+  int sweep_dir_ = 1;                // the whole sweep's direction across the strips
+  int last_dir_ = 1;
   double residual_l_ = 0.0, residual_r_ = 0.0;  // sigma-delta of the integer wheel units
   int settle_ = 0;
-  int failed_gotos_ = 0;
-  std::array<int, 4> last_frontier_{};
-  double plan_x_ = 0.0, plan_y_ = 0.0;
-  int repeats_ = 0;
-  int covered_at_plan_ = -1;
-  int stale_plans_ = 0;
-  double progress_check_s_ = 0.0, progress_s_ = 0.0;
-  int covered_at_check_ = -1;
-  double heading_err_sum_ = 0.0;
-  int heading_samples_ = 0;
+  struct Diagonal {
+    double d = 1e9;  // last distance seen by sensor 1 or 4
+    double s = 0.0;  // odometry distance then
+    bool closing = false;
+  };
+  std::array<Diagonal, 2> diagonal_{};
+  struct Sample {
+    double s, x, y;
+    std::array<double, 4> d;  // sensors 1..4
+  };
+  std::vector<Sample> history_;  // recent poses while driving forwards, for stalls
+  int stalls_ = 0;
+  bool stalled_ = false;  // the action just ended on a stall
+  // Heading from walls (heading.cpp).
+  struct WallFit {
+    int n = 0;
+    double t0 = 0.0, su = 0.0, sd = 0.0, suu = 0.0, sud = 0.0, sdd = 0.0, sbelief = 0.0;
+    double lo = 1e9, hi = -1e9;  // belief heading range
+  };
+  struct FrontFit {
+    int n = 0;
+    double sphi = 0.0, sbelief = 0.0;
+  };
+  std::array<WallFit, 2> side_fit_{};
+  FrontFit front_fit_{};
+  std::array<std::optional<double>, 2> pending_side_{};  // a side fit awaiting the next
+  std::array<int, 2> run_fits_{};
+  double curvature_ = 0.0;  // rad per metre driven, learnt
+  double drift_m_ = 0.0;    // typical sideways drift of a strip, from the fits at its end
+  double fix_distance_ = 0.0;
+  int heading_fixes_ = 0;
+  struct FailedShift {
+    double x, y;
+    int v;
+  };
+  std::vector<FailedShift> failed_shifts_;
+  std::optional<std::pair<double, double>> target_;  // travel goal
+  int target_landmark_ = -1;
+  int failed_plans_ = 0;
+  double progress_s_ = 0.0;
+  int covered_cells_at_progress_ = -1;
+  int covered_cells_ = 0;
+  std::vector<Landmark> landmarks_;
+  std::vector<GraphEdge> edges_;
+  std::vector<Subregion> subregions_;
+  double edge_start_distance_ = 0.0;
+  int subregion_cells0_ = 0;
 };
 
 }  // namespace coverd::planner

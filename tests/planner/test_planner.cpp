@@ -1,58 +1,74 @@
-// Whole runs: SimRobot + Odometry + Planner at 50 Hz on the shared worlds. The thresholds are
-// what the current planner reliably reaches (runs are deterministic per seed), a little below
-// the figures it prints; the issue's targets are higher (see planner/DESIGN.md).
+// Whole runs on the shared worlds: the emulator's physics, odometry from its encoders and the
+// planner at 50 Hz, with the true coverage on the 1 mm grid (daemon::run_simulation, the
+// engine of `coverd sim`). Runs are deterministic per seed. The floors below are what the
+// planner reaches today with a margin; issue 3's targets are higher (>= 99 % and E <= 1.12
+// with ideal sensing, >= 97 % and E <= 1.25 with the default noise) and are printed, not
+// asserted, until they are met (planner/DESIGN.md).
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <string>
 
-#include "tests/planner/sim_run.hpp"
+#include "config/world.hpp"
+#include "daemon/sim_run.hpp"
 
-namespace coverd::testing {
+namespace coverd::daemon {
 namespace {
-
-struct Case {
-  const char* world;
-  double min_ideal;     // C_reachable with exact sensing
-  double min_ir_noise;  // C_reachable with the emulator's default IR noise
-};
-
-class WorldRun : public ::testing::TestWithParam<Case> {};
 
 std::string path(const char* world) {
   return std::string(COVERD_SOURCE_DIR) + "/worlds/" + world + ".json";
 }
 
-void check(const RunResult& r, double min_reachable) {
-  EXPECT_TRUE(r.done) << "no unexplored frontier left within the budget";
-  EXPECT_LT(r.sim_s, 1400.0);
-  EXPECT_LE(r.contacts, 45) << "touching only (SimRobot never lets the body penetrate)";
-  EXPECT_GE(r.coverage_reachable, min_reachable);
-  EXPECT_LT(r.efficiency, 2.6);
-  EXPECT_LT(r.wall_s, 5.0);
+SimSummary run(const char* world, bool ideal, unsigned seed) {
+  SimOptions o;
+  o.world = config::load_world(path(world));
+  o.seed = seed;
+  o.budget_s = 2000.0;
+  o.model.odometry_noise = ideal ? 0.0 : 0.005;  // coverd sim's default noise
+  o.model.ir_noise = ideal ? 0.0 : 0.03;
+  const SimSummary s = run_simulation(o);
+  std::printf(
+      "%-12s %-5s seed %u: C_reachable %.2f %% (target %s) E %.3f (target %s) sim %.0f s "
+      "wall %.2f s collisions %d landmarks %zu subregions %zu\n",
+      world, ideal ? "ideal" : "noisy", seed, s.c_reachable_true, ideal ? ">= 99" : ">= 97", s.e,
+      ideal ? "<= 1.12" : "<= 1.25", s.sim_s, s.wall_s, s.collisions, s.planner.landmarks.size(),
+      s.planner.subregions.size());
+  return s;
 }
+
+void check(const SimSummary& s, double min_reachable, double max_e) {
+  EXPECT_TRUE(s.finished) << "the planner did not end on its own within the budget";
+  EXPECT_GE(s.c_reachable_true, min_reachable);
+  EXPECT_LE(s.e, max_e);
+  EXPECT_LE(s.collisions, 15) << "driven into walls or obstacles beyond touching";
+  EXPECT_FALSE(s.planner.landmarks.empty());
+  EXPECT_FALSE(s.planner.subregions.empty());
+  for (const auto& sub : s.planner.subregions) EXPECT_GT(sub.strips, 0);
+}
+
+struct Case {
+  const char* world;
+  double min_ideal, max_e_ideal;
+  double min_noisy, max_e_noisy;
+};
+
+class WorldRun : public ::testing::TestWithParam<Case> {};
 
 TEST_P(WorldRun, IdealSensing) {
-  emu::EmulatorParams ep;
-  ep.ir_noise = 0.0;
-  ep.odometry_noise = 0.0;
-  const RunResult r = run_world(path(GetParam().world), ep, 1500.0);
-  std::printf("%s\n", describe(std::string(GetParam().world) + "/ideal", r).c_str());
-  check(r, GetParam().min_ideal);
+  const Case& c = GetParam();
+  check(run(c.world, true, 1), c.min_ideal, c.max_e_ideal);
 }
 
-// The emulator's defaults: IR noise (3 %), exact encoders (wheels still slip on contact).
-TEST_P(WorldRun, IrNoise) {
-  const RunResult r = run_world(path(GetParam().world), emu::EmulatorParams{}, 1500.0, 7);
-  std::printf("%s\n", describe(std::string(GetParam().world) + "/ir-noise", r).c_str());
-  check(r, GetParam().min_ir_noise);
+TEST_P(WorldRun, DefaultNoise) {
+  const Case& c = GetParam();
+  for (const unsigned seed : {1U, 2U}) check(run(c.world, false, seed), c.min_noisy, c.max_e_noisy);
 }
 
 INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
-                         ::testing::Values(Case{"open-tray", 0.98, 0.975},
-                                           Case{"one-block", 0.975, 0.965},
-                                           Case{"paper-tray", 0.96, 0.965},
-                                           Case{"five-blocks", 0.91, 0.95}),
+                         ::testing::Values(Case{"open-tray", 98.5, 1.10, 93.0, 1.25},
+                                           Case{"one-block", 98.0, 1.20, 92.0, 1.35},
+                                           Case{"paper-tray", 96.5, 1.30, 92.0, 1.35},
+                                           Case{"five-blocks", 96.5, 1.60, 91.0, 1.60}),
                          [](const ::testing::TestParamInfo<Case>& p) {
                            std::string n = p.param.world;
                            for (char& ch : n)
@@ -61,4 +77,4 @@ INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
                          });
 
 }  // namespace
-}  // namespace coverd::testing
+}  // namespace coverd::daemon

@@ -1,0 +1,146 @@
+// Heading drift correction against the walls of a rectilinear tray. Three measurements, each
+// the true heading relative to an axis-aligned wall, compared with what the planner believed
+// over the same stretch:
+//   - a wall beside, along a straight move: the side sensor's distance against travel (a long
+//     baseline, so a precise angle);
+//   - a wall ahead, while approaching it: the two front sensors' distance difference;
+// and one estimate learnt from them: the curvature that unequal wheels give a path the
+// encoders call straight (rad per metre), added back to the heading as the robot moves.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "planner/planner.hpp"
+
+namespace coverd::planner {
+
+namespace {
+constexpr double kPi = std::numbers::pi;
+double wrap(double a) {
+  return std::remainder(a, 2.0 * kPi);
+}
+}  // namespace
+
+void Planner::reset_heading_fits() {
+  side_fit_ = {};
+  front_fit_ = {};
+  pending_side_ = {};
+  run_fits_ = {};
+}
+
+void Planner::sample_headings(double axis) {
+  // Sides: sensor 0 looks left, sensor 5 right; turning the robot by +phi (counter-clockwise)
+  // brings a wall on the left nearer as it moves and one on the right farther.
+  const double belief = wrap(th_ - axis);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const int sensor = k == 0 ? 0 : 5;
+    const int reading = in_.ir[static_cast<std::size_t>(sensor)];
+    WallFit& f = side_fit_[k];
+    if (reading < p_.heading_min_reading || reading > p_.heading_max_reading) {
+      // The wall ended or came too near: a corner, not a straight wall. The fit just before
+      // it may have seen the corner coming: it is dropped.
+      f = WallFit{};
+      pending_side_[k].reset();
+      run_fits_[k] = 0;
+      continue;
+    }
+    const double t = odo_distance_;
+    const double d = side_wall_offset(sensor);
+    if (f.n == 0) f.t0 = t;
+    const double u = t - f.t0;
+    ++f.n;
+    f.su += u;
+    f.sd += d;
+    f.suu += u * u;
+    f.sud += u * d;
+    f.sdd += d * d;
+    f.sbelief += belief;
+    f.lo = std::min(f.lo, belief);
+    f.hi = std::max(f.hi, belief);
+    if (u >= p_.heading_baseline_m) {
+      finish_side_fit(k);
+      f = WallFit{};
+    }
+  }
+  // Ahead: the left front sensor (2) is farther from a wall square to the axis when turned by
+  // +phi: d2 - d3 = lateral spacing x tan(phi).
+  // A wall, not an obstacle's edge: the diagonal beams see it too, at like distances.
+  const int r2 = in_.ir[2], r3 = in_.ir[3];
+  const double d1 = ir_distance(1), d4 = ir_distance(4);
+  const bool wide = d1 < 0.035 && d4 < 0.035 && std::abs(d1 - d4) < 0.008;
+  if (wide && r2 >= p_.heading_min_reading && r3 >= p_.heading_min_reading &&
+      r2 <= p_.heading_max_reading && r3 <= p_.heading_max_reading) {
+    const double lateral = p_.ir_sensors[2].y_m - p_.ir_sensors[3].y_m;
+    const double phi = std::atan((ir_distance(2) - ir_distance(3)) / lateral);
+    if (std::abs(phi) < 0.2) {
+      ++front_fit_.n;
+      front_fit_.sphi += phi;
+      front_fit_.sbelief += belief;
+    }
+  }
+}
+
+void Planner::finish_side_fit(std::size_t k) {
+  WallFit& f = side_fit_[k];
+  const double n = f.n;
+  const double span = f.su / n;
+  const double var = f.suu / n - span * span;
+  // Only along a steady heading: while the robot steers, the sensor ahead of the centre swings
+  // sideways and the fit would read that as an angle.
+  const bool steady = f.hi - f.lo < p_.heading_steady_rad;
+  if (f.n >= 8 && steady && var > 0.0 && std::sqrt(var) * 3.4 >= 0.5 * p_.heading_baseline_m) {
+    const double mean_d = f.sd / n;
+    const double cov = f.sud / n - span * mean_d;
+    const double slope = cov / var;
+    // A straight wall lies on a line: what the line leaves unexplained is sensor noise only.
+    const double residual = f.sdd / n - mean_d * mean_d - slope * cov;
+    if (residual > p_.heading_residual_m * p_.heading_residual_m) {
+      f = WallFit{};
+      return;
+    }
+    const double phi = (k == 0 ? -1.0 : 1.0) * std::atan(slope);
+    // Only fits inside a run of them along one wall count: the first may have begun at a
+    // corner and the last may end at one, so each waits for the next to confirm it.
+    if (std::abs(phi) < 0.15) {
+      if (pending_side_[k] && run_fits_[k] >= 2)
+        apply_heading_fix(*pending_side_[k], p_.side_heading_gain);
+      pending_side_[k] = phi - f.sbelief / n;
+      ++run_fits_[k];
+    }
+  }
+  f = WallFit{};
+}
+
+void Planner::finish_front_fit(double strip_length) {
+  if (front_fit_.n >= 4) {
+    const double n = front_fit_.n;
+    const double error = front_fit_.sphi / n - front_fit_.sbelief / n;
+    apply_heading_fix(error, p_.front_heading_gain);
+    // How far off its line a strip may have run: the heading error found at its end over its
+    // length. The strips' spacing keeps that much more overlap (none with exact odometry).
+    const double drift = std::abs(error) * strip_length;
+    drift_m_ = 0.7 * drift_m_ + 0.3 * drift;
+    spacing_ = max_spacing_ - std::clamp(p_.drift_overlap * drift_m_, 0.0, p_.max_extra_overlap_m);
+  }
+  front_fit_ = {};
+}
+
+void Planner::apply_heading_fix(double error, double gain) {
+  // error: true minus believed heading. Part of it is put right now; the part that grew
+  // along the way since the last fix teaches the curvature.
+  const double fix = gain * error;
+  th_ = wrap(th_ + fix);
+  const double travelled = odo_distance_ - fix_distance_;
+  // error = (true - learnt curvature) x travelled + noise: a gain that grows with the
+  // baseline, so short fits teach a little and a strip's length a lot; no step above 0.03.
+  if (travelled > 0.0) {
+    const double l0 = 0.1;
+    const double step = std::clamp(
+        p_.curvature_gain * error * travelled / (travelled * travelled + l0 * l0), -0.03, 0.03);
+    curvature_ = std::clamp(curvature_ + step, -p_.max_curvature, p_.max_curvature);
+  }
+  fix_distance_ = odo_distance_;
+  ++heading_fixes_;
+}
+
+}  // namespace coverd::planner

@@ -1,0 +1,66 @@
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+
+#include "planner/floor_map.hpp"
+
+namespace coverd::planner {
+namespace {
+
+TEST(FloorMap, CoverDiscCountsNewCellsOnce) {
+  FloorMap m(0.0, 0.0, 0.005, 0.5, 0.02);
+  const int first = m.cover_disc(0.1, 0.1, 0.026);
+  // pi r^2 / cell^2 = 85 cells, give or take the rim.
+  EXPECT_NEAR(first, 85, 8);
+  EXPECT_EQ(m.cover_disc(0.1, 0.1, 0.026), 0);
+  EXPECT_GT(m.cover_disc(0.11, 0.1, 0.026), 0);
+  EXPECT_TRUE(m.has(m.col(0.1), m.row(0.1), FloorMap::kCovered));
+  EXPECT_FALSE(m.has(m.col(0.2), m.row(0.1), FloorMap::kCovered));
+}
+
+TEST(FloorMap, ObstacleBlocksTheCentreWithinItsRadius) {
+  FloorMap m(0.0, 0.0, 0.005, 0.5, 0.025);
+  m.mark_obstacle(0.2, 0.2);
+  EXPECT_TRUE(m.has(m.col(0.2), m.row(0.2), FloorMap::kObstacle));
+  EXPECT_TRUE(m.has(m.col(0.22), m.row(0.2), FloorMap::kBlocked));
+  EXPECT_FALSE(m.has(m.col(0.24), m.row(0.2), FloorMap::kBlocked));
+  EXPECT_TRUE(m.obstacle_within(0.215, 0.2, 0.02));
+  EXPECT_FALSE(m.obstacle_within(0.23, 0.2, 0.02));
+  EXPECT_FALSE(m.open_floor(m.col(0.2), m.row(0.2)));
+}
+
+TEST(FloorMap, TheDiscSweepingAnObstacleCellClearsIt) {
+  // A reflection placed where the robot's own disc then passes was misplaced.
+  FloorMap m(0.0, 0.0, 0.005, 0.5, 0.025);
+  m.mark_obstacle(0.2, 0.2);
+  m.cover_disc(0.2, 0.2, 0.01);
+  EXPECT_FALSE(m.has(m.col(0.2), m.row(0.2), FloorMap::kObstacle));
+  EXPECT_FALSE(m.has(m.col(0.22), m.row(0.2), FloorMap::kBlocked));
+}
+
+TEST(FloorMap, GainCountsOnlySeenOpenFloor) {
+  FloorMap m(0.0, 0.0, 0.005, 0.5, 0.025);
+  EXPECT_EQ(m.gain_at(0.1, 0.1, 0.026), 0);  // nothing seen yet
+  m.mark_seen(0.05, 0.1, 0.15, 0.1);         // a beam across
+  const int seen = m.gain_at(0.1, 0.1, 0.026);
+  EXPECT_GT(seen, 5);
+  m.cover_disc(0.1, 0.1, 0.026);
+  EXPECT_EQ(m.gain_at(0.1, 0.1, 0.026), 0);
+}
+
+TEST(FloorMap, OpenBeyondStopsAtTheFirstObstacle) {
+  FloorMap m(0.0, 0.0, 0.005, 0.5, 0.025);
+  const int all = m.open_beyond(0.1, 0.1, 0.1, 0.2);
+  m.mark_obstacle(0.1, 0.15);
+  EXPECT_LT(m.open_beyond(0.1, 0.1, 0.1, 0.2), all / 2 + 2);
+}
+
+TEST(FloorMap, OutsideIsObstacleAndBlocked) {
+  FloorMap m(0.0, 0.0, 0.005, 0.1, 0.025);
+  EXPECT_TRUE(m.has(-1, 0, FloorMap::kObstacle));
+  EXPECT_TRUE(m.has(0, m.size(), FloorMap::kBlocked));
+  EXPECT_THROW(FloorMap(0, 0, 0.0, 1.0, 0.02), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace coverd::planner
