@@ -1,0 +1,296 @@
+// Whole runs (daemon::run_simulation) on tray layouts generated here rather than read from
+// worlds/ (issue 3): random blocks, obstacles touching the walls, two rooms joined by a doorway,
+// a gap narrower than the robot, non-rectilinear polygons. Each run must end on its own (not at
+// the budget), cover the reachable floor and not drive the body into things beyond touching.
+//
+// The generator is deterministic: std::mt19937 with fixed seeds, and its raw 32-bit output
+// turned into numbers here (the std:: distributions differ between standard libraries).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <numbers>
+#include <ostream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "config/world.hpp"
+#include "daemon/sim_run.hpp"
+
+namespace coverd::daemon {
+namespace {
+
+constexpr double kTray = 0.75;          // 75 x 75 cm tray
+constexpr double kStartX = 0.035;       // start pose, kept free
+constexpr double kStartY = 0.035;       //
+constexpr double kStartClear = 0.08;    // no obstacle closer than this to the start point
+constexpr double kBlockSpacing = 0.07;  // between random blocks and from the walls (robot 53 mm)
+
+// ---------------------------------------------------------------------------------------------
+// Generator
+
+struct Box {
+  double x0, y0, x1, y1;
+};
+
+// Counter-clockwise rectangle.
+config::Polygon rect(double x, double y, double w, double h) {
+  return {{x, y}, {x + w, y}, {x + w, y + h}, {x, y + h}};
+}
+
+config::Polygon rect(const Box& b) {
+  return rect(b.x0, b.y0, b.x1 - b.x0, b.y1 - b.y0);
+}
+
+// Regular polygon, counter-clockwise, first vertex at angle `phase_rad` from +x.
+config::Polygon regular(double cx, double cy, double r, int n, double phase_rad) {
+  config::Polygon p;
+  for (int i = 0; i < n; ++i) {
+    const double a = phase_rad + 2.0 * std::numbers::pi * i / n;
+    p.emplace_back(cx + r * std::cos(a), cy + r * std::sin(a));
+  }
+  return p;
+}
+
+// Euclidean distance between two axis-aligned boxes (0 when they touch or overlap).
+double box_gap(const Box& a, const Box& b) {
+  const double dx = std::max({0.0, a.x0 - b.x1, b.x0 - a.x1});
+  const double dy = std::max({0.0, a.y0 - b.y1, b.y0 - a.y1});
+  return std::hypot(dx, dy);
+}
+
+// Distance from a point to a box (0 inside).
+double point_gap(double x, double y, const Box& b) {
+  const double dx = std::max({0.0, b.x0 - x, x - b.x1});
+  const double dy = std::max({0.0, b.y0 - y, y - b.y1});
+  return std::hypot(dx, dy);
+}
+
+// Uniform in [lo, hi) from the engine's raw output, the same on every platform.
+double uniform(std::mt19937& g, double lo, double hi) {
+  return lo + (hi - lo) * (static_cast<double>(g()) / 4294967296.0);
+}
+
+config::World empty_tray(const std::string& name) {
+  config::World w;
+  w.name = name;
+  w.width_m = kTray;
+  w.height_m = kTray;
+  w.start = {kStartX, kStartY, 0.0};
+  return w;
+}
+
+// 1. Two to five axis-aligned blocks, 6-14 cm a side, at least kBlockSpacing apart from each
+// other and from the walls, none within kStartClear of the start.
+std::vector<Box> random_boxes(unsigned seed) {
+  std::mt19937 g(seed);
+  const int n = 2 + static_cast<int>(g() % 4U);  // 2..5
+  std::vector<Box> boxes;
+  for (int attempt = 0; attempt < 10000 && static_cast<int>(boxes.size()) < n; ++attempt) {
+    const double w = uniform(g, 0.06, 0.14);
+    const double h = uniform(g, 0.06, 0.14);
+    const double x = uniform(g, kBlockSpacing, kTray - kBlockSpacing - w);
+    const double y = uniform(g, kBlockSpacing, kTray - kBlockSpacing - h);
+    const Box b{x, y, x + w, y + h};
+    if (point_gap(kStartX, kStartY, b) < kStartClear) continue;
+    const bool crowded = std::any_of(boxes.begin(), boxes.end(),
+                                     [&](const Box& o) { return box_gap(b, o) < kBlockSpacing; });
+    if (!crowded) boxes.push_back(b);
+  }
+  return boxes;
+}
+
+config::World random_blocks(unsigned seed) {
+  config::World w = empty_tray("random-blocks-" + std::to_string(seed));
+  for (const Box& b : random_boxes(seed)) w.obstacles.push_back(rect(b));
+  return w;
+}
+
+// 2. Blocks flush against the walls: a 10 x 25 cm block hanging from the top wall, one sticking
+// out of the right wall, one standing on the bottom wall, one in the top-right corner (touching
+// two walls) and a thin one sticking out of the left wall.
+config::World wall_blocks() {
+  config::World w = empty_tray("wall-blocks");
+  w.obstacles = {
+      rect(0.30, 0.50, 0.10, 0.25),  // top wall
+      rect(0.60, 0.20, 0.15, 0.10),  // right wall
+      rect(0.40, 0.00, 0.10, 0.12),  // bottom wall
+      rect(0.62, 0.62, 0.13, 0.13),  // top-right corner
+      rect(0.00, 0.30, 0.12, 0.06),  // left wall
+  };
+  return w;
+}
+
+// 3. Two rooms: a 2 cm wall across the tray at y = 0.40 (0.39..0.41) with a 10 cm doorway
+// starting at `door_x`, made of two rectangles touching the side walls.
+config::World two_rooms(double door_x) {
+  config::World w = empty_tray("two-rooms-" + std::to_string(std::lround(door_x * 1000.0)));
+  constexpr double kDoor = 0.10;
+  w.obstacles = {
+      rect(0.0, 0.39, door_x, 0.02),
+      rect(door_x + kDoor, 0.39, kTray - door_x - kDoor, 0.02),
+  };
+  return w;
+}
+
+// 4. A gap narrower than the robot: the wall across the tray at y = 0.40 again, but its left
+// part is two rectangles only 4 cm apart (x 0.26..0.30), too narrow for the 53 mm body; the upper
+// room must be reached the other way round, through a 10 cm doorway at x 0.55..0.65.
+config::World narrow_gap() {
+  config::World w = empty_tray("narrow-gap");
+  w.obstacles = {
+      rect(0.00, 0.39, 0.26, 0.02),
+      rect(0.30, 0.39, 0.25, 0.02),
+      rect(0.65, 0.39, 0.10, 0.02),
+  };
+  return w;
+}
+
+// 5. Non-rectilinear obstacles in the middle of the tray.
+config::World pentagon() {
+  config::World w = empty_tray("pentagon");
+  w.obstacles = {regular(0.40, 0.40, 0.12, 5, std::numbers::pi / 2.0)};
+  return w;
+}
+
+config::World diamond() {  // a 14 cm square turned by 45 degrees
+  config::World w = empty_tray("diamond");
+  w.obstacles = {regular(0.42, 0.38, 0.10, 4, 0.0)};
+  return w;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Generator checks (no simulation)
+
+TEST(LayoutGenerator, RandomBlocksKeepTheirSpacing) {
+  for (unsigned seed = 1; seed <= 50; ++seed) {
+    const std::vector<Box> boxes = random_boxes(seed);
+    ASSERT_GE(boxes.size(), 2U) << "seed " << seed;
+    ASSERT_LE(boxes.size(), 5U) << "seed " << seed;
+    for (std::size_t i = 0; i < boxes.size(); ++i) {
+      const Box& b = boxes[i];
+      EXPECT_GE(b.x1 - b.x0, 0.06);
+      EXPECT_LE(b.x1 - b.x0, 0.14);
+      EXPECT_GE(b.y1 - b.y0, 0.06);
+      EXPECT_LE(b.y1 - b.y0, 0.14);
+      EXPECT_GE(b.x0, kBlockSpacing);
+      EXPECT_GE(b.y0, kBlockSpacing);
+      EXPECT_LE(b.x1, kTray - kBlockSpacing + 1e-12);
+      EXPECT_LE(b.y1, kTray - kBlockSpacing + 1e-12);
+      EXPECT_GE(point_gap(kStartX, kStartY, b), kStartClear);
+      for (std::size_t j = i + 1; j < boxes.size(); ++j)
+        EXPECT_GE(box_gap(b, boxes[j]), kBlockSpacing) << "seed " << seed;
+    }
+  }
+  // Fixed seeds give fixed layouts.
+  const std::vector<Box> a = random_boxes(7);
+  const std::vector<Box> b = random_boxes(7);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].x0, b[i].x0);
+}
+
+TEST(LayoutGenerator, PolygonsAreCounterClockwise) {
+  for (const config::World& w : {pentagon(), diamond(), wall_blocks()}) {
+    for (const config::Polygon& p : w.obstacles) {
+      double area2 = 0.0;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const Eigen::Vector2d& u = p[i];
+        const Eigen::Vector2d& v = p[(i + 1) % p.size()];
+        area2 += u.x() * v.y() - v.x() * u.y();
+      }
+      EXPECT_GT(area2, 0.0) << w.name;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Runs
+
+struct Case {
+  const char* name;
+  config::World (*make)();
+  bool ideal;
+  // Floor for C_reachable_true, set a few points below what the current planner achieves
+  // (measured figures at kCases), never below 80 % on ideal sensing. The issue's targets are
+  // higher (near-complete coverage, cf. the 99 % / 97 % floors test_planner.cpp sets for the
+  // worlds/ files): these floors catch regressions, they do not certify the targets.
+  double min_c_reachable;
+};
+
+// gtest prints a parameter in CTest names and failure messages: the name, not its bytes.
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << c.name;
+}
+
+config::World random_blocks_3() {
+  return random_blocks(3);
+}
+config::World random_blocks_7() {
+  return random_blocks(7);
+}
+config::World random_blocks_11() {
+  return random_blocks(11);
+}
+config::World two_rooms_middle() {
+  return two_rooms(0.325);
+}
+config::World two_rooms_right() {
+  return two_rooms(0.60);
+}
+
+class LayoutRun : public ::testing::TestWithParam<Case> {};
+
+TEST_P(LayoutRun, TerminatesCoversAndDoesNotCollide) {
+  const Case& c = GetParam();
+  SimOptions o;
+  o.world = c.make();
+  o.seed = 1;
+  o.budget_s = 3000.0;
+  o.model.ir_noise = c.ideal ? 0.0 : 0.03;
+  o.model.odometry_noise = c.ideal ? 0.0 : 0.005;
+  const SimSummary s = run_simulation(o);
+  std::printf(
+      "%-18s %-5s obstacles %zu: finished %d C_true %.2f %% C_reachable %.2f %% E %.3f "
+      "sim %.0f s wall %.2f s collisions %d contacts %d landmarks %zu subregions %zu\n",
+      o.world.name.c_str(), c.ideal ? "ideal" : "noisy", o.world.obstacles.size(),
+      s.finished ? 1 : 0, s.c_true, s.c_reachable_true, s.e, s.sim_s, s.wall_s, s.collisions,
+      s.contacts, s.planner.landmarks.size(), s.planner.subregions.size());
+  EXPECT_TRUE(s.finished) << "cut at the budget after " << s.sim_s << " s";
+  EXPECT_LT(s.sim_s, o.budget_s);
+  EXPECT_GE(s.c_reachable_true, c.min_c_reachable);
+  EXPECT_LE(s.collisions, 20);
+  EXPECT_LT(s.wall_s, 5.0);
+}
+
+// Measured with the planner of this commit (seed 1): C_reachable %, E, collisions, sim s.
+// Over random_blocks(1..25) on ideal sensing C_reachable was 96.4..98.8 %; with the default noise,
+// seeds 1..6, random_blocks(7) gave 95.6..97.4 %, two_rooms(0.325) 94.1..97.5 %, diamond
+// 93.2..97.7 %, collisions up to 14. Most of the missed floor is thin strips along walls and
+// obstacle sides; random_blocks(3) also leaves the 79 mm corridor between its blocks at
+// x 0.448..0.527 (y 0.21..0.31) almost untouched (7348 of its 7584 reachable mm^2, 1.4 % of the
+// floor), though the 53 mm body fits.
+const Case kCases[] = {
+    {"random_blocks_3", random_blocks_3, true, 93.0},           // 96.37  1.489  3  592
+    {"random_blocks_7", random_blocks_7, true, 93.0},           // 96.98  1.322  0  403
+    {"random_blocks_11", random_blocks_11, true, 93.0},         // 98.49  1.249  1  356
+    {"random_blocks_7_noisy", random_blocks_7, false, 90.0},    // 96.36  1.235  4  399
+    {"wall_blocks", wall_blocks, true, 95.0},                   // 98.14  1.386  1  419
+    {"two_rooms_middle", two_rooms_middle, true, 95.0},         // 98.83  1.286  1  326
+    {"two_rooms_middle_noisy", two_rooms_middle, false, 90.0},  // 94.13  1.218  4  294
+    {"two_rooms_right", two_rooms_right, true, 95.0},           // 98.91  1.282  1  325
+    {"narrow_gap", narrow_gap, true, 95.0},                     // 98.84  1.332  1  357
+    {"pentagon", pentagon, true, 95.0},                         // 98.39  1.410  0  440
+    {"diamond", diamond, true, 93.0},                           // 96.86  1.303  1  445
+    {"diamond_noisy", diamond, false, 90.0},                    // 97.68  1.224  4  394
+};
+
+INSTANTIATE_TEST_SUITE_P(Layouts, LayoutRun, ::testing::ValuesIn(kCases),
+                         [](const ::testing::TestParamInfo<Case>& p) {
+                           return std::string(p.param.name);
+                         });
+
+}  // namespace
+}  // namespace coverd::daemon
