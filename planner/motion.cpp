@@ -169,8 +169,9 @@ void Planner::watch_diagonals() {
 bool Planner::stalled() {
   // Against an obstacle the wheels slip: the encoders count on, the body stays. Seen from the
   // IR: something close ahead that does not come closer while the odometry says the robot
-  // moves towards it. Then the moves since are undone in the pose.
-  Sample now{odo_distance_, x_, y_, {}};
+  // moves towards it. (The pose is left as it is: undoing the travel after a false alarm costs
+  // more than the few millimetres a true stall leaves.)
+  Sample now{odo_distance_, {}};
   for (int i = 1; i <= 4; ++i) now.d[static_cast<std::size_t>(i - 1)] = ir_distance(i);
   history_.push_back(now);
   if (history_.size() > 60) history_.erase(history_.begin());
@@ -193,10 +194,6 @@ bool Planner::stalled() {
     if (old->d[k] - now.d[k] < 0.15 * travelled) stuck = true;
   }
   if (!stuck) return false;
-  if (p_.stall_rewind) {
-    x_ = old->x;
-    y_ = old->y;
-  }
   history_.clear();
   ++stalls_;
   stalled_ = true;
@@ -275,10 +272,6 @@ WheelSpeeds Planner::run(Action& a) {
           return {};
         }
         v = std::min(v, brake(open));
-        for (const int sign : {1, -1}) {
-          const bool wall = side_clearance(sign) - p_.radius_m < 0.012;
-          if (wall) a.wall_beside = true;
-        }
       } else {
         // Close enough to a wall across the move that one more strip reaches it: go all the way
         // (the last strip of a zigzag hugs the wall instead of leaving a sliver).

@@ -62,9 +62,8 @@ struct PlannerParams {
   double max_curvature = 0.5;          // rad/m: wheels differing by 2.6 % at most
   double shift_check_slack_m = 0.003;  // a shift stops short of obstacle cells within r - this
   double stall_backoff_m = 0.004;      // reverse this far out of a stall before the next move
-  bool stall_rewind = false;      // undo the travel judged slipped (off: a false stall costs more)
-  double stall_travel_m = 0.004;  // odometry travel over which a stall is judged
-  double stuck_s = 40.0;          // no new coverage this long: give the current goal up
+  double stall_travel_m = 0.004;       // odometry travel over which a stall is judged
+  double stuck_s = 40.0;               // no new coverage this long: give the current goal up
 };
 
 struct Readings {
@@ -122,6 +121,9 @@ struct Snapshot {
   std::vector<GraphEdge> edges;
   std::vector<Subregion> subregions;
   double covered_m2 = 0.0, obstacle_m2 = 0.0;  // from the planner's own map
+  int stalls = 0;          // moves ended because the wheels slipped against something
+  int heading_fixes = 0;   // heading corrections against walls
+  double curvature = 0.0;  // learnt, rad per metre driven
 };
 
 class Planner {
@@ -148,7 +150,6 @@ class Planner {
     double tx = 0.0, ty = 0.0;  // Goto target; Back: where it began
     int next_dir = 1;           // Shift: the strip that follows
     bool aligned = false;       // Goto: heading settled on the target
-    bool wall_beside = false;   // Strip: a wall was seen beside (for convex corners)
   };
 
   // Sensing (motion.cpp).
@@ -165,7 +166,7 @@ class Planner {
   void finish_side_fit(std::size_t k);
   void finish_front_fit(double strip_length);
   void apply_heading_fix(double error, double gain);
-  bool stalled();  // also undoes the slipped moves in the pose
+  bool stalled();  // the wheels slip against something: the move must end
   // Motion (motion.cpp).
   WheelSpeeds drive(double v_m_s, double omega);
   WheelSpeeds rotate(double err);
@@ -220,7 +221,7 @@ class Planner {
   };
   std::array<Diagonal, 2> diagonal_{};
   struct Sample {
-    double s, x, y;
+    double s;                 // odometry distance
     std::array<double, 4> d;  // sensors 1..4
   };
   std::vector<Sample> history_;  // recent poses while driving forwards, for stalls

@@ -17,6 +17,9 @@ Snapshot Planner::snapshot() const {
   s.landmarks = landmarks_;
   s.edges = edges_;
   s.subregions = subregions_;
+  s.stalls = stalls_;
+  s.heading_fixes = heading_fixes_;
+  s.curvature = curvature_;
   if (map_) {
     const double cell2 = map_->cell() * map_->cell();
     s.covered_m2 = covered_cells_ * cell2;
