@@ -49,6 +49,14 @@ double Planner::gap_ahead() const {
     const double d = ir_distance(i);
     if (d >= kNone) continue;
     const IrSensorPose& s = p_.ir_sensors[static_cast<std::size_t>(i)];
+    // Along a wall beside, the diagonal beam on that side sees the same wall: not an obstacle
+    // ahead unless it reads far nearer than that wall along the beam would be.
+    const bool diagonal = i == 1 || i == 4;
+    const double wall = i == 1 ? left_wall : right_wall;
+    if (diagonal && wall < r + p_.follow_band_m + p_.keep_gap_m) {
+      const double along = (wall - std::abs(s.y_m)) / std::sin(deg(std::abs(s.theta_deg)));
+      if (d >= 0.5 * along) continue;
+    }
     for (const double spread : {0.0, -1.0, 1.0}) {
       const double a = deg(s.theta_deg + spread * p_.ir_half_angle_deg);
       const double px = s.x_m + d * std::cos(a);

@@ -57,7 +57,7 @@ struct PlannerParams {
   double side_heading_gain = 0.6;
   double front_heading_gain = 0.5;
   double curvature_gain = 0.4;
-  double drift_overlap = 3.0;  // extra strip overlap per metre of estimated drift
+  double drift_overlap = 1.5;  // extra strip overlap per metre of estimated drift
   double max_extra_overlap_m = 0.012;
   double max_curvature = 0.5;          // rad/m: wheels differing by 2.6 % at most
   double shift_check_slack_m = 0.003;  // a shift stops short of obstacle cells within r - this

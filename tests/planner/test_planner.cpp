@@ -65,10 +65,10 @@ TEST_P(WorldRun, DefaultNoise) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
-                         ::testing::Values(Case{"open-tray", 98.5, 1.10, 93.0, 1.25},
-                                           Case{"one-block", 98.0, 1.20, 92.0, 1.35},
-                                           Case{"paper-tray", 96.5, 1.30, 92.0, 1.35},
-                                           Case{"five-blocks", 96.5, 1.60, 91.0, 1.60}),
+                         ::testing::Values(Case{"open-tray", 98.5, 1.10, 95.5, 1.35},
+                                           Case{"one-block", 98.0, 1.20, 95.0, 1.45},
+                                           Case{"paper-tray", 96.5, 1.30, 95.0, 1.50},
+                                           Case{"five-blocks", 96.5, 1.55, 93.0, 1.65}),
                          [](const ::testing::TestParamInfo<Case>& p) {
                            std::string n = p.param.world;
                            for (char& ch : n)
