@@ -24,6 +24,7 @@ double wrap(double a) {
 void Planner::reset_heading_fits() {
   side_fit_ = {};
   front_fit_ = {};
+  rear_fit_ = {};
   pending_side_ = {};
   run_fits_ = {};
 }
@@ -78,6 +79,31 @@ void Planner::sample_headings(double axis) {
       front_fit_.sbelief += belief;
     }
   }
+  // Behind, as the strip leaves the end wall it started from (the turn onto the strip is where
+  // wheels of the wrong mean size put the heading off): turned by +phi, the left rear sensor
+  // (7) comes nearer a wall square behind, the right one (6) goes farther.
+  const int r6 = in_.ir[6], r7 = in_.ir[7];
+  if (rear_fit_.open && r6 >= p_.heading_min_reading && r7 >= p_.heading_min_reading &&
+      r6 <= p_.heading_max_reading && r7 <= p_.heading_max_reading) {
+    const double lateral = p_.ir_sensors[7].y_m - p_.ir_sensors[6].y_m;
+    const double diff = ir_distance(6) - ir_distance(7);
+    const double phi = std::atan(diff / lateral);
+    if (std::abs(diff) < 0.005 && std::abs(phi) < 0.2) {
+      ++rear_fit_.fit.n;
+      rear_fit_.fit.sphi += phi;
+      rear_fit_.fit.sbelief += belief;
+    }
+  } else if (rear_fit_.open && rear_fit_.fit.n > 0) {
+    finish_rear_fit();  // the wall behind is out of the steep part of the curve: done
+  }
+}
+
+void Planner::finish_rear_fit() {
+  if (rear_fit_.fit.n >= 4) {
+    const double n = rear_fit_.fit.n;
+    apply_heading_fix(rear_fit_.fit.sphi / n - rear_fit_.fit.sbelief / n, p_.rear_heading_gain);
+  }
+  rear_fit_ = {};
 }
 
 void Planner::finish_side_fit(std::size_t k) {

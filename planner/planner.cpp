@@ -85,6 +85,7 @@ WheelSpeeds Planner::step(const Readings& in) {
       finish_front_fit(finished.kind == Kind::Strip ? std::abs(x_ - finished.tx) : 0.0);
     for (std::size_t k = 0; k < 2; ++k) finish_side_fit(k);
     reset_heading_fits();
+    rear_fit_.open = finished.kind == Kind::Shift;  // the next strip leaves the wall behind
   }
   finish(finished, outcome);
   return w;

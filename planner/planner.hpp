@@ -56,6 +56,7 @@ struct PlannerParams {
   double heading_residual_m = 0.0008;  // rms off the fitted line: more is no straight wall
   double side_heading_gain = 0.6;
   double front_heading_gain = 0.5;
+  double rear_heading_gain = 0.5;
   double curvature_gain = 0.4;
   double drift_overlap = 1.5;  // extra strip overlap per metre of estimated drift
   double max_extra_overlap_m = 0.012;
@@ -165,6 +166,7 @@ class Planner {
   void sample_headings(double axis);
   void finish_side_fit(std::size_t k);
   void finish_front_fit(double strip_length);
+  void finish_rear_fit();
   void apply_heading_fix(double error, double gain);
   bool stalled();  // the wheels slip against something: the move must end
   // Motion (motion.cpp).
@@ -239,6 +241,11 @@ class Planner {
   };
   std::array<WallFit, 2> side_fit_{};
   FrontFit front_fit_{};
+  struct RearFit {
+    bool open = false;  // the strip began at a wall behind
+    FrontFit fit;
+  };
+  RearFit rear_fit_{};
   std::array<std::optional<double>, 2> pending_side_{};  // a side fit awaiting the next
   std::array<int, 2> run_fits_{};
   double curvature_ = 0.0;  // rad per metre driven, learnt
