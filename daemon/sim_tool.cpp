@@ -25,13 +25,14 @@ namespace po = boost::program_options;
 namespace fs = std::filesystem;
 
 constexpr const char* kUsage =
-    "Usage: coverd sim --world FILE [--out DIR] [--seed N] [--ideal] [--json]\n"
+    "Usage: coverd sim --world FILE [--out DIR] [--seed N] [--ideal] [--budget-s S] [--json]\n"
     "\n"
     "Runs the coverage planner on the emulator's physics in one process, at the daemon's 50 Hz\n"
     "control rate, as fast as the CPU allows, and prints the true coverage (from the true pose,\n"
     "on a 1 mm grid): C_true of the free floor, C_reachable_true of the floor a disc of the\n"
     "robot's size can reach (the paper's section 7), D_a from odometry, D_m = floor / diameter\n"
-    "and E = D_a / (D_m x C). Default noise is realistic (IR noise 3 %, encoder noise 0.5 %,\n"
+    "and E = D_a / (D_m x C), and the collisions (times the body was driven into a wall or an\n"
+    "obstacle, beyond touching). Default noise is realistic (IR noise 3 %, encoder noise 0.5 %,\n"
     "wheels slipping at contact); --ideal turns the noise off. --out DIR writes summary.json,\n"
     "trace.jsonl (the true pose every cycle) and map.png, the true coverage map: one pixel a\n"
     "1 mm cell, world y up, floor covered once (green) or twice or more (dark green), reachable\n"
