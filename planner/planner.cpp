@@ -286,12 +286,15 @@ void Planner::plan_travel() {
   };
   // Breadth-first over covered floor the centre can be on, nearest first: travel never cuts
   // through floor still to sweep (its swath would break that floor up into odd pieces).
-  std::vector<int> parent(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), -1);
+  // The search's buffers are kept between plans (the map is a few hundred thousand cells).
+  std::vector<int>& parent = search_parent_;
+  std::vector<int>& dist = search_dist_;
+  parent.assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), -1);
+  dist.assign(parent.size(), 0);
   const auto key = [n](int i, int j) { return j * n + i; };
   std::deque<int> open;
   open.push_back(key(si, sj));
   parent[static_cast<std::size_t>(key(si, sj))] = key(si, sj);
-  std::vector<int> dist(parent.size(), 0);
   // Every place that still adds floor is a candidate; the nearest wins, but floor ahead of the
   // sweep (the overall direction across the strips, +y from the start) counts as farther: what
   // the sweep has left behind is cheapest to take now, what lies ahead will be met on the way.

@@ -259,6 +259,7 @@ class Planner {
   std::vector<FailedShift> failed_shifts_;
   std::optional<std::pair<double, double>> target_;  // travel goal
   int target_landmark_ = -1;
+  std::vector<int> search_parent_, search_dist_;  // plan_travel's buffers, reused
   int failed_plans_ = 0;
   double progress_s_ = 0.0;
   int covered_cells_at_progress_ = -1;
