@@ -10,16 +10,13 @@
 #include <cmath>
 #include <numbers>
 
+#include "planner/angle.hpp"
 #include "planner/planner.hpp"
 
 namespace coverd::planner {
 
-namespace {
-constexpr double kPi = std::numbers::pi;
-double wrap(double a) {
-  return std::remainder(a, 2.0 * kPi);
-}
-}  // namespace
+using detail::kPi;
+using detail::wrap;
 
 void Planner::reset_heading_fits() {
   side_fit_ = {};

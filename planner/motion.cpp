@@ -4,19 +4,17 @@
 #include <cmath>
 #include <numbers>
 
+#include "planner/angle.hpp"
 #include "planner/planner.hpp"
 
 namespace coverd::planner {
 
+using detail::deg;
+using detail::kPi;
+using detail::wrap;
+
 namespace {
-constexpr double kPi = std::numbers::pi;
 constexpr double kNone = 1e9;
-double wrap(double a) {
-  return std::remainder(a, 2.0 * kPi);
-}
-double deg(double d) {
-  return d * kPi / 180.0;
-}
 }  // namespace
 
 double Planner::ir_distance(int sensor) const {

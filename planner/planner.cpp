@@ -6,13 +6,16 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "planner/angle.hpp"
+
+#include "planner/angle.hpp"
+
 namespace coverd::planner {
 
+using detail::kPi;
+using detail::wrap;
+
 namespace {
-constexpr double kPi = std::numbers::pi;
-double wrap(double a) {
-  return std::remainder(a, 2.0 * kPi);
-}
 int sign_of(double v) {
   return v >= 0.0 ? 1 : -1;
 }
