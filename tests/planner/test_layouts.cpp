@@ -265,26 +265,22 @@ TEST_P(LayoutRun, TerminatesCoversAndDoesNotCollide) {
   EXPECT_LT(s.wall_s, 5.0);
 }
 
-// Measured with the planner of this commit (seed 1): C_reachable %, E, collisions, sim s.
-// Over random_blocks(1..25) on ideal sensing C_reachable was 96.4..98.8 %; with the default noise,
-// seeds 1..6, random_blocks(7) gave 95.6..97.4 %, two_rooms(0.325) 94.1..97.5 %, diamond
-// 93.2..97.7 %, collisions up to 14. Most of the missed floor is thin strips along walls and
-// obstacle sides; random_blocks(3) also leaves the 79 mm corridor between its blocks at
-// x 0.448..0.527 (y 0.21..0.31) almost untouched (7348 of its 7584 reachable mm^2, 1.4 % of the
-// floor), though the 53 mm body fits.
+// Measured with the planner at 68b467d (seed 1): C_reachable %, E, collisions, sim s. Most of
+// the missed floor is thin strips along walls and obstacle sides. The floors are a few points
+// below; issue 3's targets are higher.
 const Case kCases[] = {
-    {"random_blocks_3", random_blocks_3, true, 93.0},           // 96.37  1.489  3  592
-    {"random_blocks_7", random_blocks_7, true, 93.0},           // 96.98  1.322  0  403
-    {"random_blocks_11", random_blocks_11, true, 93.0},         // 98.49  1.249  1  356
-    {"random_blocks_7_noisy", random_blocks_7, false, 90.0},    // 96.36  1.235  4  399
-    {"wall_blocks", wall_blocks, true, 95.0},                   // 98.14  1.386  1  419
-    {"two_rooms_middle", two_rooms_middle, true, 95.0},         // 98.83  1.286  1  326
-    {"two_rooms_middle_noisy", two_rooms_middle, false, 90.0},  // 94.13  1.218  4  294
-    {"two_rooms_right", two_rooms_right, true, 95.0},           // 98.91  1.282  1  325
-    {"narrow_gap", narrow_gap, true, 95.0},                     // 98.84  1.332  1  357
-    {"pentagon", pentagon, true, 95.0},                         // 98.39  1.410  0  440
-    {"diamond", diamond, true, 93.0},                           // 96.86  1.303  1  445
-    {"diamond_noisy", diamond, false, 90.0},                    // 97.68  1.224  4  394
+    {"random_blocks_3", random_blocks_3, true, 93.0},           // 98.33  1.642  4  645
+    {"random_blocks_7", random_blocks_7, true, 93.0},           // 95.81  1.239  1  379
+    {"random_blocks_11", random_blocks_11, true, 93.0},         // 97.97  1.285  1  376
+    {"random_blocks_7_noisy", random_blocks_7, false, 90.0},    // 96.65  1.375 12  462
+    {"wall_blocks", wall_blocks, true, 95.0},                   // 98.17  1.369  2  437
+    {"two_rooms_middle", two_rooms_middle, true, 95.0},         // 98.88  1.238  1  317
+    {"two_rooms_middle_noisy", two_rooms_middle, false, 90.0},  // 97.45  1.268  7  325
+    {"two_rooms_right", two_rooms_right, true, 95.0},           // 98.89  1.277  1  313
+    {"narrow_gap", narrow_gap, true, 95.0},                     // 98.05  1.288  1  338
+    {"pentagon", pentagon, true, 95.0},                         // 98.05  1.150  1  341
+    {"diamond", diamond, true, 93.0},                           // 98.29  1.263  1  384
+    {"diamond_noisy", diamond, false, 90.0},                    // 98.27  1.415  8  395
 };
 
 INSTANTIATE_TEST_SUITE_P(Layouts, LayoutRun, ::testing::ValuesIn(kCases),
