@@ -6,9 +6,17 @@ set_property(CACHE COVERD_SANITIZE PROPERTY STRINGS "" address thread)
 option(COVERD_TESTS "Build the tests" ON)
 option(COVERD_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
+option(COVERD_UNITY "Unity (jumbo) builds of our targets: faster from-scratch builds (CI's sanitizer runs)" OFF)
+
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Sanitizer builds default to the Sanitize build type (-O1 -g1, cmake/coverd.cmake): they are
+# built to run the tests once, so they trade the optimiser and full debug info for build time.
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
-  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+  if(COVERD_SANITIZE)
+    set(CMAKE_BUILD_TYPE Sanitize CACHE STRING "Build type" FORCE)
+  else()
+    set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+  endif()
 endif()
 
 find_package(Threads REQUIRED)

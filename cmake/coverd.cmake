@@ -13,6 +13,15 @@ elseif(COVERD_SANITIZE STREQUAL "thread")
 elseif(NOT COVERD_SANITIZE STREQUAL "")
   message(FATAL_ERROR "COVERD_SANITIZE must be address, thread or empty, not '${COVERD_SANITIZE}'")
 endif()
+# The Sanitize build type: -O1 (what the sanitizers' authors recommend: fast enough to run, and
+# stacks that still match the source) and -g1 (line tables for the stack traces, no variable info:
+# most of -g's compile time), NDEBUG as in the shipped RelWithDebInfo build.
+set(CMAKE_CXX_FLAGS_SANITIZE "-O1 -g1 -DNDEBUG" CACHE STRING "Flags of the Sanitize build type")
+set(CMAKE_EXE_LINKER_FLAGS_SANITIZE "" CACHE STRING "Linker flags of the Sanitize build type")
+set(CMAKE_SHARED_LINKER_FLAGS_SANITIZE "" CACHE STRING "Linker flags of the Sanitize build type")
+mark_as_advanced(CMAKE_CXX_FLAGS_SANITIZE CMAKE_EXE_LINKER_FLAGS_SANITIZE
+                 CMAKE_SHARED_LINKER_FLAGS_SANITIZE)
+
 if(_coverd_san)
   # GCC's -Wmismatched-new-delete misfires on Boost.Asio's awaitable frame allocator once the
   # sanitizer builds inline it differently (operator new/delete are a matching class pair).
@@ -28,6 +37,26 @@ if(_coverd_san)
   target_link_options(coverd_options INTERFACE ${_coverd_san})
 endif()
 
+# coverd_unity(TARGET): with COVERD_UNITY, the target's sources compile as one translation unit
+# (batches of 8), so the headers every file shares (Boost.Asio, nlohmann/json, OpenCV, Eigen) are
+# parsed, and their templates instantiated and compiled, once per batch instead of once per file:
+# under ASan+UBSan a library builds in a third of the CPU time. Libraries and programs only: test
+# files, which each define their own file-local helpers, are compiled one by one. A target whose
+# files clash when merged ("redefinition of ... {anonymous}::kUsage") sets UNITY_BUILD OFF, or
+# SKIP_UNITY_BUILD_INCLUSION on the one file, after it is declared.
+function(coverd_unity name)
+  if(COVERD_UNITY)
+    set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+    # GCC's -Wsubobject-linkage exempts only the main file's anonymous-namespace types; in a
+    # unity file every .cpp is an included one, so it fires on every coroutine frame or class
+    # holding a file-local type. Each .cpp still gets the warning in the normal build.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      target_compile_options(${name} PRIVATE
+                             $<$<BOOL:$<TARGET_PROPERTY:UNITY_BUILD>>:-Wno-subobject-linkage>)
+    endif()
+  endif()
+endfunction()
+
 # coverd_library(NAME SOURCES ... [DEPS ...]): one static library per component.
 function(coverd_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
@@ -35,6 +64,7 @@ function(coverd_library name)
   target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE coverd_options)
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  coverd_unity(${name})
 endfunction()
 
 # coverd_program(NAME SOURCES ... [DEPS ...]): a program landing in build/.
@@ -44,4 +74,5 @@ function(coverd_program name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} coverd_options)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
   install(TARGETS ${name} RUNTIME DESTINATION bin)
+  coverd_unity(${name})
 endfunction()

@@ -5,6 +5,8 @@ coverd_library(coverd_service
           demo_tool.cpp
   DEPS coverd_daemon coverd_emulator_pty coverd_khepera coverd_planner coverd_metrics
        nlohmann_json::nlohmann_json spdlog::spdlog Boost::program_options)
+# COVERD_UNITY: demo_tool.cpp and daemon_tool.cpp each have a file-local kUsage.
+set_source_files_properties(demo_tool.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 # The camera thread (camera_feed.cpp) and coverd demo; kept out of the interface.
 target_link_libraries(coverd_service PRIVATE coverd_camera opencv_core opencv_imgproc)
 
