@@ -24,6 +24,8 @@ void read_serial(const Reader& r, SerialConfig& s) {
   const auto down = o.optional("down_after_failures");
   const auto backoff_min = o.optional("backoff_min_ms");
   const auto backoff_max = o.optional("backoff_max_ms");
+  const auto on_link_loss = o.optional("on_link_loss");
+  const auto link_loss_timeout = o.optional("link_loss_timeout_s");
   o.finish();
 
   if (device) s.device = device->non_empty_string();
@@ -38,6 +40,14 @@ void read_serial(const Reader& r, SerialConfig& s) {
   if (down) s.down_after_failures = down->integer(1, 100);
   if (backoff_min) s.backoff_min_ms = backoff_min->integer(1);
   if (backoff_max) s.backoff_max_ms = backoff_max->integer(1);
+  if (on_link_loss) {
+    const char* expected = "\"pause\" or \"fail\"";
+    if (!on_link_loss->json().is_string()) on_link_loss->fail(expected);
+    const std::string policy = on_link_loss->string();
+    if (policy != "pause" && policy != "fail") on_link_loss->fail(expected);
+    s.pause_on_link_loss = policy == "pause";
+  }
+  if (link_loss_timeout) s.link_loss_timeout_s = link_loss_timeout->number_in(0.0, 86400.0);
   if (s.backoff_min_ms > s.backoff_max_ms) {
     const std::string expected = "serial.backoff_min_ms <= serial.backoff_max_ms; got " +
                                  std::to_string(s.backoff_min_ms) + " > " +
@@ -164,6 +174,15 @@ void read_single_string(const Reader& r, std::string_view key, std::string& out)
   if (value) out = value->non_empty_string();
 }
 
+void read_control(const Reader& r, Config& c) {
+  ObjectReader o = r.object();
+  const auto socket = o.optional("socket");
+  const auto idle_timeout = o.optional("idle_timeout_ms");
+  o.finish();
+  if (socket) c.control_socket = socket->non_empty_string();
+  if (idle_timeout) c.control_idle_timeout_ms = idle_timeout->integer(0, 3600000);
+}
+
 bool valid_listen(const std::string& s) {
   const auto colon = s.rfind(':');
   if (colon == std::string::npos || colon == 0) return false;
@@ -234,7 +253,7 @@ Config parse_config(const nlohmann::json& doc, const std::string& source) {
   if (camera) read_camera(*camera, c.camera);
   if (arena) read_arena(*arena, c.arena);
   if (robot) c.robot = parse_robot_params(robot->json(), source, robot->path());
-  if (control) read_single_string(*control, "socket", c.control_socket);
+  if (control) read_control(*control, c);
   if (records) read_single_string(*records, "dir", c.records_dir);
   if (http) read_http(*http, c.http_listen);
   return c;

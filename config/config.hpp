@@ -24,6 +24,8 @@ struct SerialConfig {
   int down_after_failures = 3;      // serial.down_after_failures: failed commands in a row
   int backoff_min_ms = 100;         // serial.backoff_min_ms: first reconnect delay
   int backoff_max_ms = 5000;        // serial.backoff_max_ms: reconnect delay cap
+  bool pause_on_link_loss = true;   // serial.on_link_loss: "pause" (true) or "fail" (false)
+  double link_loss_timeout_s = 30;  // serial.link_loss_timeout_s: longest pause before failing
 };
 
 struct EmulatorConfig {
@@ -67,6 +69,9 @@ struct Config {
   std::string control_socket = "/run/coverd/control.sock";  // control.socket
   std::string records_dir = "/var/lib/coverd/runs";         // records.dir
   std::string http_listen;                                  // http.listen ("" = off)
+  // control.idle_timeout_ms: a client that has not sent one complete request this long after
+  // connecting is closed (0 = never); subscribers may then stay silent for good.
+  int control_idle_timeout_ms = 10000;
 };
 
 // Parse a configuration document; `source` names the file in messages. Throws InputError.

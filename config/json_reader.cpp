@@ -92,7 +92,10 @@ std::string describe(const nlohmann::json& value) {
 }
 
 nlohmann::json read_json_file(const std::filesystem::path& path) {
-  const std::string text = read_text(path);
+  return parse_json_text(read_text(path), path.string());
+}
+
+nlohmann::json parse_json_text(const std::string& text, const std::string& source) {
   try {
     return nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
@@ -102,12 +105,12 @@ nlohmann::json read_json_file(const std::filesystem::path& path) {
     const auto last_newline = text.rfind('\n', offset == 0 ? 0 : offset - 1);
     const std::size_t line_start =
         (last_newline == std::string::npos || last_newline >= offset) ? 0 : last_newline + 1;
-    throw InputError(path.string(), "",
+    throw InputError(source, "",
                      "invalid JSON at line " + std::to_string(line) + ", column " +
                          std::to_string(offset - line_start + 1) + ": " +
                          parse_error_detail(e.what()));
   } catch (const nlohmann::json::exception& e) {
-    throw InputError(path.string(), "", std::string("invalid JSON: ") + e.what());
+    throw InputError(source, "", std::string("invalid JSON: ") + e.what());
   }
 }
 

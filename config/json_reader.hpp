@@ -24,6 +24,8 @@ std::string format_number(double x);
 // Reads the file and parses it as JSON. InputError(file, "", "cannot read: ...") or
 // InputError(file, "", "invalid JSON at line L, column C: ...").
 nlohmann::json read_json_file(const std::filesystem::path& path);
+// The parsing half of read_json_file, on text already read; `source` names it in messages.
+nlohmann::json parse_json_text(const std::string& text, const std::string& source);
 
 class ObjectReader;
 

@@ -69,13 +69,33 @@ bool covers(const Polygon& poly, const Eigen::Vector2d& p) {
   return inside;
 }
 
+// Twice the signed area of a rect or a polygon read at `r`, checked to be finite and to stand
+// out of the rounding noise of the coordinates: only then are the orientation and every later
+// area and crossing test sound. A rect's w or h lost next to its x or y fails here too.
+double checked_area2(const Reader& r, const Polygon& poly) {
+  double extent = 0.0;
+  for (const auto& p : poly) extent = std::max({extent, std::abs(p.x()), std::abs(p.y())});
+  const double area2 = twice_signed_area(poly);
+  if (!std::isfinite(area2)) {
+    r.fail_message(
+        "expected coordinates small enough for the area to be computed; got an "
+        "area beyond the range of a double");
+  }
+  if (std::abs(area2) <= 1e-12 * extent * extent) {
+    r.fail_message("expected an obstacle with non-zero area; got all points on one line");
+  }
+  return area2;
+}
+
 Polygon read_rect(const Reader& r) {
   r.array("an array of 4 numbers [x, y, w, h]", 4, 4);
   const double x = r.at(0).number();
   const double y = r.at(1).number();
   const double w = r.at(2).positive();
   const double h = r.at(3).positive();
-  return {{x, y}, {x + w, y}, {x + w, y + h}, {x, y + h}};
+  Polygon poly{{x, y}, {x + w, y}, {x + w, y + h}, {x, y + h}};
+  checked_area2(r, poly);
+  return poly;
 }
 
 Polygon read_polygon(const Reader& r) {
@@ -102,13 +122,7 @@ Polygon read_polygon(const Reader& r) {
       }
     }
   }
-  double extent = 0.0;
-  for (const auto& p : poly) extent = std::max({extent, std::abs(p.x()), std::abs(p.y())});
-  const double area2 = twice_signed_area(poly);
-  if (std::abs(area2) <= 1e-12 * extent * extent) {
-    r.fail_message("expected a polygon with non-zero area; got all points on one line");
-  }
-  if (area2 < 0.0) std::reverse(poly.begin(), poly.end());
+  if (checked_area2(r, poly) < 0.0) std::reverse(poly.begin(), poly.end());
   return poly;
 }
 

@@ -3,9 +3,11 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/program_options.hpp>
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 
 #include "config/error.hpp"
@@ -34,6 +36,32 @@ struct Options {
   emu::ServerOptions server;
   emu::EmulatorParams model;
   std::string trace;
+  std::string command_log;
+};
+
+// --command-log: every command line the emulator frames and every fault event, as JSON Lines
+// with the wall time since start, so that a test can tell what reached the robot and when.
+class CommandLog {
+ public:
+  explicit CommandLog(const std::string& path) : file_(std::fopen(path.c_str(), "a")) {
+    if (!file_) throw std::system_error(errno, std::system_category(), "cannot open " + path);
+  }
+  ~CommandLog() { std::fclose(file_); }
+  CommandLog(const CommandLog&) = delete;
+  CommandLog& operator=(const CommandLog&) = delete;
+
+  void write(const char* key, std::string_view text, double sim_s) {
+    const double wall_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const nlohmann::json line = {{"wall_s", wall_s}, {"sim_s", sim_s}, {key, text}};
+    const std::string out = line.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    std::fprintf(file_, "%s\n", out.c_str());
+    std::fflush(file_);  // a test reads it while the emulator runs
+  }
+
+ private:
+  std::FILE* file_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
 int usage_error(const std::string& message) {
@@ -64,6 +92,9 @@ std::optional<int> parse(int argc, char** argv, Options& out) {
                                "seed for sensor noise, odometry noise and faults")(
       "trace", po::value(&out.trace)->value_name("FILE"),
       "append the true pose as JSON Lines (t_s, x_m, y_m, theta_deg, left, right)")(
+      "command-log", po::value(&out.command_log)->value_name("FILE"),
+      "append every command line received, and every fault event, as JSON Lines "
+      "({\"wall_s\", \"sim_s\", \"command\" or \"event\"})")(
       "odometry-noise",
       po::value(&out.model.odometry_noise)->value_name("SIGMA")->default_value(0.0),
       "relative encoder error: a fixed scale error per wheel ~N(0,SIGMA) and a random walk")(
@@ -126,8 +157,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::unique_ptr<emu::TraceWriter> trace;
+  std::unique_ptr<CommandLog> command_log;
   try {
     if (!options.trace.empty()) trace = std::make_unique<emu::TraceWriter>(options.trace);
+    if (!options.command_log.empty())
+      command_log = std::make_unique<CommandLog>(options.command_log);
   } catch (const std::system_error& e) {
     std::cerr << "khepera-emu: " << e.what() << '\n';
     return 1;
@@ -138,9 +172,14 @@ int main(int argc, char** argv) {
   emu::CommandProcessor processor(robot);
   emu::PtyServer server(io.get_executor(), robot, processor, options.server);
   if (trace) server.on_step = [&](const emu::SimRobot& r) { trace->write(r); };
-  server.on_event = [](const std::string& message) {
+  server.on_event = [&](const std::string& message) {
     std::cerr << "khepera-emu: " << message << '\n';
+    if (command_log) command_log->write("event", message, robot.time_s());
   };
+  if (command_log)
+    server.on_command = [&](std::string_view line) {
+      command_log->write("command", line, robot.time_s());
+    };
 
   std::string detail;
   if (server.start(detail)) {

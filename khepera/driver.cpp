@@ -57,7 +57,7 @@ void Driver::link_failed(std::error_code ec, const std::string& why) {
     link_.reset();
   }
   framer_.clear();
-  counts_continuous_ = false;
+  out_of_sync_ = false;
   consecutive_failures_ = 0;
   backoff_ =
       backoff_.count() == 0 ? options_.backoff_min : std::min(backoff_ * 2, options_.backoff_max);
@@ -98,6 +98,7 @@ asio::awaitable<std::error_code> Driver::open_link() {
     co_return ec;
   }
   framer_.clear();
+  out_of_sync_ = false;
   if (auto drain_ec = co_await drain(options_.drain_quiet, options_.drain_max)) {
     link_failed(drain_ec, "lost " + opener_->describe() + " while draining");
     co_return make_error_code(LinkError::down);
@@ -117,7 +118,6 @@ asio::awaitable<std::error_code> Driver::open_link() {
   state_ = LinkState::up;
   backoff_ = std::chrono::milliseconds(0);
   consecutive_failures_ = 0;
-  counts_continuous_ = false;
   reset_seen_ = false;
   ++stats_.connects;
   if (on_state_) on_state_(LinkState::up, "connected to " + link_->describe());
@@ -189,6 +189,7 @@ asio::awaitable<std::error_code> Driver::attempt(std::string_view command, const
     ec = co_await read_line(deadline, line);
     if (ec == LinkError::timeout) {
       ++stats_.timeouts;
+      out_of_sync_ = true;
       co_return ec;
     }
     if (ec) {
@@ -224,15 +225,56 @@ asio::awaitable<std::error_code> Driver::attempt(std::string_view command, const
   }
 }
 
+// B is never sent by the control loop, so its reply cannot be confused with the reply to any
+// command the loop waits for; once a "b," line is in, every command written before the probe
+// has been answered (or its reply lost), and nothing stale of another letter than b is left.
+asio::awaitable<std::error_code> Driver::resync() {
+  static const std::string probe = encode_command('B');
+  ++stats_.syncs;
+  stats_.bytes_sent += probe.size();
+  std::error_code ec;
+  co_await link_->write_all(probe, ec);
+  if (ec) {
+    link_failed(ec, "write to " + opener_->describe() + " failed");
+    co_return make_error_code(LinkError::down);
+  }
+  const auto deadline = Clock::now() + options_.timeout + reply_allowance(probe.size() + 16);
+  for (;;) {
+    LineFramer::Line line;
+    ec = co_await read_line(deadline, line);
+    if (ec == LinkError::timeout) {
+      ++stats_.timeouts;
+      co_return ec;
+    }
+    if (ec) {
+      link_failed(ec, "read from " + opener_->describe() + " failed");
+      co_return make_error_code(LinkError::down);
+    }
+    if (!line.overlong && line.text.starts_with("b,")) {
+      out_of_sync_ = false;
+      co_return std::error_code{};
+    }
+    if (is_banner(line.text)) reset_seen_ = true;
+    ++stats_.stale_lines;
+  }
+}
+
 asio::awaitable<std::error_code> Driver::transact(std::string_view command, const ReplyShape& shape,
                                                   std::span<std::int32_t> out,
                                                   std::string* raw_reply) {
   if (auto ec = co_await ensure_up()) co_return ec;
   std::error_code ec;
   for (int i = 0; i <= options_.retries; ++i) {
-    if (i > 0) {
-      ++stats_.retries;
-      // Let a late reply finish arriving and throw it away before asking again.
+    if (i > 0) ++stats_.retries;
+    if (out_of_sync_) {
+      // A late reply may still come: get back in step first; a probe that goes unanswered
+      // spends this try.
+      ec = co_await resync();
+      if (!link_) co_return ec;
+      if (ec) continue;
+    } else if (i > 0) {
+      // The last reply was there but unusable: throw away whatever follows it before asking
+      // again.
       if (auto drain_ec =
               co_await drain(std::chrono::milliseconds(2) + reply_allowance(8), options_.timeout)) {
         link_failed(drain_ec, "lost " + opener_->describe());
@@ -338,7 +380,13 @@ asio::awaitable<Result<EncoderReading>> Driver::read_encoders() {
     counts = window[2];
     discontinuity = reset_seen_;
   }
-  if (reset_seen_) ++stats_.resets_detected;
+  if (reset_seen_) {
+    ++stats_.resets_detected;
+    if (on_reset_)
+      on_reset_("the robot reset (counters " + std::to_string(last_counts_[0]) + "," +
+                std::to_string(last_counts_[1]) + " before, " + std::to_string(counts[0]) + "," +
+                std::to_string(counts[1]) + " now); odometry re-based on the new counters");
+  }
   reset_seen_ = false;
   last_counts_ = counts;
   counts_continuous_ = true;

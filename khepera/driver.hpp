@@ -42,6 +42,7 @@ struct DriverStats {
   std::uint64_t retries = 0;        // attempts after the first
   std::uint64_t timeouts = 0;       // attempts with no reply in time
   std::uint64_t stale_lines = 0;    // lines skipped: wrong letter, overlong, banner
+  std::uint64_t syncs = 0;          // B probes sent to get back in step after a timeout
   std::uint64_t bad_replies = 0;    // right letter but unparsable, or an error reply
   std::uint64_t failures = 0;       // commands that failed after all retries
   std::uint64_t confirm_reads = 0;  // extra H reads to confirm a large encoder step
@@ -70,6 +71,7 @@ struct Result {
 class Driver {
  public:
   using StateHandler = std::function<void(LinkState, const std::string& message)>;
+  using ResetHandler = std::function<void(const std::string& message)>;
 
   Driver(asio::any_io_executor ex, std::unique_ptr<LinkOpener> opener, DriverOptions options);
   ~Driver();
@@ -77,6 +79,9 @@ class Driver {
   Driver& operator=(const Driver&) = delete;
 
   void on_state(StateHandler handler) { on_state_ = std::move(handler); }
+  // Called (from read_encoders) when the robot was found to have reset: its counters restarted
+  // and the reading that shows it is a discontinuity, not a step.
+  void on_reset(ResetHandler handler) { on_reset_ = std::move(handler); }
 
   // Opens the link now (no backoff wait), drains boot noise, sends D,0,0.
   asio::awaitable<std::error_code> connect();
@@ -95,6 +100,9 @@ class Driver {
   LinkState state() const { return state_; }
   const DriverStats& stats() const { return stats_; }
   const std::string& last_error() const { return last_error_; }
+  // While the link is down: when the next command will try to reconnect (the backoff's end).
+  // A caller that must stay responsive waits for this itself instead of inside a command.
+  std::chrono::steady_clock::time_point next_connect_at() const { return next_connect_; }
 
  private:
   asio::awaitable<std::error_code> ensure_up();
@@ -110,6 +118,7 @@ class Driver {
                                              LineFramer::Line& line);
   asio::awaitable<std::error_code> drain(std::chrono::milliseconds quiet,
                                          std::chrono::milliseconds max);
+  asio::awaitable<std::error_code> resync();
   asio::awaitable<std::error_code> read_counts(std::array<std::int32_t, 2>& counts);
   template <std::size_t N>
   asio::awaitable<Result<std::array<int, N>>> read_values(const ReplyShape& shape);
@@ -127,14 +136,22 @@ class Driver {
   asio::steady_timer timer_;
   LinkState state_ = LinkState::down;
   StateHandler on_state_;
+  ResetHandler on_reset_;
   DriverStats stats_;
   std::string last_error_;
   bool busy_ = false;
   int consecutive_failures_ = 0;
   std::chrono::milliseconds backoff_{0};
   std::chrono::steady_clock::time_point next_connect_{};
-  bool reset_seen_ = false;         // the boot banner went by since the last H
-  bool counts_continuous_ = false;  // last_counts_ is a baseline for the next H
+  bool reset_seen_ = false;  // the boot banner went by since the last H
+  // last_counts_ is a baseline for the next H. It survives a reconnect: the robot's counters
+  // keep counting while the cable is out, so the step across the gap is real motion (checked
+  // like any large step), and a robot reset meanwhile is caught by the counters' return to 0.
+  bool counts_continuous_ = false;
+  // A reply may still be on its way (an attempt timed out): the next command first sends a B
+  // probe and skips everything up to its reply, so that a late reply with the same letter is
+  // never taken for the answer to a later command (the robot answers strictly in order).
+  bool out_of_sync_ = false;
   std::array<std::int32_t, 2> last_counts_{};
   std::uint64_t read_generation_ = 0;  // guards the deadline timer against stale firings
   std::array<char, 512> read_buffer_{};

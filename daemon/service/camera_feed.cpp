@@ -1,5 +1,7 @@
 #include "daemon/service/camera_feed.hpp"
 
+#include <sys/stat.h>
+
 #include <boost/asio/post.hpp>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
@@ -42,6 +44,15 @@ cv::Mat as_bgr(const cv::Mat& frame) {
 }
 
 }  // namespace
+
+std::optional<CameraFeed::FileStamp> CameraFeed::stamp_of(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return std::nullopt;
+  return CameraFeed::FileStamp{
+      static_cast<std::uintmax_t>(st.st_dev), static_cast<std::uintmax_t>(st.st_ino),
+      static_cast<std::uintmax_t>(st.st_size),
+      static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec};
+}
 
 CameraFeed::CameraFeed(asio::any_io_executor ex, CameraFeedOptions options)
     : ex_(std::move(ex)), options_(std::move(options)) {
@@ -179,6 +190,13 @@ bool CameraFeed::ensure_source() {
   if (source_) return true;
   if (Clock::now() < next_open_) return false;
   next_open_ = Clock::now() + std::chrono::milliseconds(options_.config.camera.retry_ms);
+  if (ended_file_) {
+    if (stamp_of(options_.config.camera.source.substr(5)) == ended_file_) {
+      set_link(false, ended_message_);
+      return false;
+    }
+    ended_file_.reset();
+  }
   try {
     source_ = camera::open_source(options_.config.camera);
     if (auto* file = dynamic_cast<camera::FileSource*>(source_.get()))
@@ -224,9 +242,11 @@ bool CameraFeed::acquire(cv::Mat& frame, bool wait_for_time) {
       set_link(false, r.message.empty() ? source_->describe() + ": no frame" : r.message);
       return false;
     case camera::ReadStatus::end:
-      set_link(false, source_->describe() + ": " +
-                          (r.message.empty() ? std::string("end of the stream") : r.message));
-      source_.reset();  // a file starts again at its next reopen (camera.retry_ms)
+      ended_message_ = source_->describe() + ": " +
+                       (r.message.empty() ? std::string("end of the stream") : r.message);
+      set_link(false, ended_message_);
+      if (file_) ended_file_ = stamp_of(options_.config.camera.source.substr(5));
+      source_.reset();  // reopened at camera.retry_ms, once the file is a new one
       return false;
   }
   return false;

@@ -20,9 +20,11 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <deque>
 #include <mutex>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <thread>
 
 #include "config/config.hpp"
@@ -117,6 +119,17 @@ class CameraFeed final : public CoverageFeed {
   std::chrono::steady_clock::time_point next_open_{};
   std::chrono::steady_clock::time_point next_file_frame_{};
   double file_period_s_ = 0.04;
+  // A video file that played to its end stays "down" until the file at its path is a
+  // different one (re-created or rewritten: another inode, size or mtime), checked every
+  // camera.retry_ms; replaying the same recording would only feed the map old frames again.
+  struct FileStamp {
+    std::uintmax_t dev = 0, ino = 0, size = 0;
+    std::int64_t mtime_ns = 0;
+    bool operator==(const FileStamp&) const = default;
+  };
+  static std::optional<FileStamp> stamp_of(const std::string& path);
+  std::optional<FileStamp> ended_file_;
+  std::string ended_message_;
 };
 
 }  // namespace coverd::daemon

@@ -25,8 +25,9 @@ class Session : public std::enable_shared_from_this<Session> {
   Session(ControlServer& server, stream::socket socket, PeerCredentials peer, std::size_t limit)
       : server_(&server), socket_(std::move(socket)), peer_(std::move(peer)), limit_(limit) {}
 
-  void begin(const std::string& hello) {
+  void begin(const std::string& hello, std::chrono::milliseconds idle_timeout) {
     send(std::make_shared<const std::string>(hello), false);
+    if (idle_timeout.count() > 0) arm_idle_timer(idle_timeout);
     asio::co_spawn(socket_.get_executor(), read_loop(), asio::detached);
   }
 
@@ -60,6 +61,7 @@ class Session : public std::enable_shared_from_this<Session> {
   void close() {
     if (closed_) return;
     closed_ = true;
+    idle_timer_.cancel();
     boost::system::error_code ignored;
     socket_.shutdown(stream::socket::shutdown_both, ignored);
     socket_.close(ignored);
@@ -106,8 +108,9 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   void handle_line(std::string_view line) {
-    if (line.empty() || line == "\r") return;
-    if (line.size() > rpc::kMaxLineBytes + 1) {
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line.empty()) return;
+    if (line.size() > rpc::kMaxLineBytes) {  // the same limit with or without a CR
       reject_long_line();
       return;
     }
@@ -116,7 +119,26 @@ class Session : public std::enable_shared_from_this<Session> {
       send(std::make_shared<const std::string>(rpc::error_line(parsed.id, *parsed.error)), false);
       return;
     }
+    idle_timer_.cancel();  // a real client: from now on it may stay silent (a subscriber)
     if (server_) server_->dispatch(shared_from_this(), *parsed.request);
+  }
+
+  // Connections that never make a request would hold client slots for ever; the timer is
+  // cancelled by the first valid request or by close(). The handler holds no strong reference,
+  // so a closed session is not kept alive until the timer fires.
+  void arm_idle_timer(std::chrono::milliseconds timeout) {
+    idle_timer_.expires_after(timeout);
+    idle_timer_.async_wait([weak = weak_from_this(), timeout](const boost::system::error_code& ec) {
+      const auto self = weak.lock();
+      if (ec || !self || self->closed_ || self->closing_) return;
+      if (self->server_) ++self->server_->stats_.idle_closed;
+      const auto error =
+          rpc::make_error(rpc::Code::invalid_request, "idle_timeout",
+                          "no request within " + std::to_string(timeout.count()) + " ms; closing");
+      self->send(std::make_shared<const std::string>(rpc::error_line(nullptr, error)), false);
+      self->pending_.clear();
+      self->close_after_flush();
+    });
   }
 
   void reject_long_line() {
@@ -150,6 +172,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   ControlServer* server_;
   stream::socket socket_;
+  asio::steady_timer idle_timer_{socket_.get_executor()};
   PeerCredentials peer_;
   std::size_t limit_;
   std::deque<Item> queue_;
@@ -194,7 +217,13 @@ std::string ControlServer::listen(const std::string& path, std::optional<gid_t> 
   };
   const fs::path parent = fs::path(path).parent_path();
   std::error_code fec;
-  if (!parent.empty()) fs::create_directories(parent, fec);
+  if (!parent.empty()) {
+    // Under a permissive umask (000) a folder made here would be world-writable, and anyone
+    // could put their own socket in the daemon's place.
+    const mode_t dir_mask = ::umask(0022);
+    fs::create_directories(parent, fec);
+    ::umask(dir_mask);
+  }
   struct stat st {};
   if (::lstat(path.c_str(), &st) == 0) {
     if (!S_ISSOCK(st.st_mode)) fail(EEXIST, "exists and is not a socket");
@@ -289,7 +318,7 @@ asio::awaitable<void> ControlServer::accept_loop() {
     session->interval = options_.default_interval;
     sessions_.push_back(session);
     stats_.clients = sessions_.size();
-    session->begin(hello);
+    session->begin(hello, options_.idle_timeout);
   }
 }
 

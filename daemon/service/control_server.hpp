@@ -1,10 +1,10 @@
 #pragma once
 // The control socket's server: a Unix stream acceptor (bound here, or handed over by systemd),
 // up to `max_clients` sessions, each with the hello notification on connect, newline-framed
-// requests of at most 64 KiB, and a bounded queue of lines to send. Subscriptions are kept
-// here: publish() hands an event to every subscribed session without ever waiting for one; a
-// full queue drops its oldest metrics event (counted), and a client whose queue is full of
-// lines that must not be dropped is disconnected.
+// requests of at most 64 KiB, an idle timeout until the first request, and a bounded queue of
+// lines to send. Subscriptions are kept here: publish() hands an event to every subscribed
+// session without ever waiting for one; a full queue drops its oldest metrics event (counted),
+// and a client whose queue is full of lines that must not be dropped is disconnected.
 //
 // Thread-bound: every function on the io_context's thread, handlers called there too.
 
@@ -59,6 +59,9 @@ struct ControlServerOptions {
   std::size_t queue_lines = 256;                  // lines waiting to be sent to one client
   nlohmann::json hello;                           // params of the hello notification
   std::chrono::milliseconds default_interval{0};  // least time between metrics events
+  // A client that has not sent one complete, valid request this long after connecting is told
+  // so and closed (control.idle_timeout_ms; 0 = never). Afterwards it may stay silent.
+  std::chrono::milliseconds idle_timeout{0};
 };
 
 struct ControlServerStats {
@@ -67,6 +70,7 @@ struct ControlServerStats {
   std::uint64_t refused = 0;       // over the client cap
   std::uint64_t dropped = 0;       // metrics events dropped from full queues
   std::uint64_t disconnected = 0;  // clients dropped because their queue stayed full
+  std::uint64_t idle_closed = 0;   // clients closed for sending no request in time
 };
 
 class ControlServer {

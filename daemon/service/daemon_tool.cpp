@@ -87,6 +87,9 @@ int serve(Loaded loaded) {
   spdlog::set_default_logger(logger);
   spdlog::set_pattern("coverd daemon: %l: %v");
   std::signal(SIGPIPE, SIG_IGN);
+  // Past a file size limit (systemd's LimitFSIZE=, ulimit -f) a write fails with EFBIG, which
+  // the run records report like a full disk, instead of the signal ending the daemon mid-run.
+  std::signal(SIGXFSZ, SIG_IGN);
 
   asio::io_context io(1);
   std::unique_ptr<CoverageFeed> feed;
@@ -106,12 +109,8 @@ int serve(Loaded loaded) {
       c.emulator.clock == config::EmulatorClock::lockstep)
     options.lockstep_max_speedup = kSimLockstepMaxSpeedup;
   Service service(io, std::move(options), std::move(feed));
-  try {
-    service.start();
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return cli::kRuntimeFailure;
-  }
+  // Caught from before READY on: systemd may stop the service the moment it is told READY,
+  // and an uncaught SIGTERM would end it with 143 and no summary.
   asio::signal_set signals(io, SIGINT, SIGTERM);
   signals.async_wait([&](const boost::system::error_code& ec, int signal) {
     if (ec) return;
@@ -121,6 +120,12 @@ int serve(Loaded loaded) {
       io.stop();
     });
   });
+  try {
+    service.start();
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return cli::kRuntimeFailure;
+  }
   io.run();
   // Let the cancelled socket and timer operations complete before the service goes.
   io.restart();

@@ -1,6 +1,7 @@
 #include "daemon/service/records.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -87,6 +88,8 @@ std::error_code JsonLines::open(const fs::path& path) {
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0640);
   if (fd < 0) return last_error();
   fd_.reset(fd);
+  struct stat st {};
+  size_ = ::fstat(fd, &st) == 0 ? st.st_size : 0;
   return {};
 }
 
@@ -97,21 +100,29 @@ std::error_code JsonLines::append(const json& record) {
 std::error_code JsonLines::append_line(std::string line) {
   if (!fd_) return std::make_error_code(std::errc::bad_file_descriptor);
   line += '\n';
-  return write_all(fd_.get(), line);
+  if (auto ec = write_all(fd_.get(), line)) {
+    // A full disk or RLIMIT_FSIZE (EFBIG) can take part of the line first: take it back.
+    // Shrinking needs no space and is allowed over the size limit.
+    [[maybe_unused]] const int cut = ::ftruncate(fd_.get(), size_);
+    return ec;
+  }
+  size_ += static_cast<off_t>(line.size());
+  return {};
 }
 
 std::error_code write_file_atomically(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
   emu::UniqueFd fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640));
   if (!fd) return last_error();
-  if (auto ec = write_all(fd.get(), text)) return ec;
-  if (::fsync(fd.get()) != 0) return last_error();
-  fd.reset();
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    auto ec = last_error();
+  // A half-written temporary must not outlive a failure (ENOSPC, EFBIG, EIO on fsync).
+  auto fail = [&tmp](std::error_code ec) {
     ::unlink(tmp.c_str());
     return ec;
-  }
+  };
+  if (auto ec = write_all(fd.get(), text)) return fail(ec);
+  if (::fsync(fd.get()) != 0) return fail(last_error());
+  fd.reset();
+  if (::rename(tmp.c_str(), path.c_str()) != 0) return fail(last_error());
   emu::UniqueFd dir(::open(path.parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
   if (dir) ::fsync(dir.get());
   return {};
@@ -124,6 +135,9 @@ std::vector<std::string> RunRecords::mark_interrupted() {
   for (const auto& entry : fs::directory_iterator(dir_, ec)) {
     if (!entry.is_directory()) continue;
     const fs::path summary_path = entry.path() / "summary.json";
+    // Killed while writing a summary: the rename did not happen, summary.json is the old one.
+    std::error_code ignored;
+    fs::remove(entry.path() / "summary.json.tmp", ignored);
     auto summary = read_json(summary_path);
     if (summary && summary->is_object() && summary->value("state", "") != "running") continue;
     json s = summary && summary->is_object() ? *summary : json::object();
@@ -172,19 +186,23 @@ std::error_code RunRecords::create(const std::string& name, const json& first_su
   summary["run"] = id;
   summary["name"] = name;
   summary["state"] = "running";
-  if ((ec = write_file_atomically(folder / "summary.json", rpc::dump(summary) + "\n"))) {
-    detail = "cannot write " + (folder / "summary.json").string() + ": " + ec.message();
-    return ec;
-  }
+  // No half-made record stays behind to be listed (and marked interrupted) later.
+  auto fail = [&](std::error_code error, const std::string& what) {
+    detail = what + ": " + error.message();
+    files = RunFiles{};
+    std::error_code ignored;
+    fs::remove_all(folder, ignored);
+    return error;
+  };
+  if ((ec = write_file_atomically(folder / "summary.json", rpc::dump(summary) + "\n")))
+    return fail(ec, "cannot write " + (folder / "summary.json").string());
   files.dir = folder;
   for (auto [lines, file] :
        {std::pair{&files.metrics, "metrics.jsonl"}, std::pair{&files.odometry, "odometry.jsonl"},
         std::pair{&files.trace, "trace.jsonl"}}) {
     if (lines == &files.trace && !with_trace) continue;
-    if ((ec = lines->open(folder / file))) {
-      detail = "cannot open " + (folder / file).string() + ": " + ec.message();
-      return ec;
-    }
+    if ((ec = lines->open(folder / file)))
+      return fail(ec, "cannot open " + (folder / file).string());
   }
   return {};
 }

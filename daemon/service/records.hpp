@@ -2,9 +2,16 @@
 // Run records (PRODUCT.md, "Run record"): one folder per run under records.dir, holding
 // summary.json (written whole or not at all: temporary file, fsync, rename), metrics.jsonl,
 // odometry.jsonl and, in replay mode, trace.jsonl (JSON Lines, each line written by one
-// write(2) on an O_APPEND descriptor, so a killed daemon leaves whole lines behind).
-// A record whose summary still says "running" when the daemon starts was cut short: it is
-// marked "interrupted".
+// write(2) on an O_APPEND descriptor).
+//
+// What a reader may meet: a finished record (any state but "running") is complete and never
+// changes again. A record whose summary still says "running" (or has none) when the daemon
+// starts was cut short: it is marked "interrupted", a torn last line (SIGKILL can cut a write
+// at a page boundary) is cut off and a summary.json.tmp left by a kill is removed, all before
+// the socket accepts. So after a start no JSON Lines file holds a line that does not parse; only
+// while a killed daemon is down can the one record it was writing end in a partial line.
+// A line that fails to be written (disk full, file size limit) is truncated away at once,
+// and the file is written no further: each file is a whole prefix of the run.
 //
 // Expected failures (a full disk, a folder that is not writable) are values, not exceptions.
 // Thread-bound: used by the io_context's thread only.
@@ -25,17 +32,22 @@ class JsonLines {
   JsonLines() = default;
   std::error_code open(const std::filesystem::path& path);
   std::error_code append(const nlohmann::json& record);
-  std::error_code append_line(std::string line);  // adds the newline
+  // Adds the newline. On a failed or short write the file is cut back to its size before
+  // the line, so that it never ends in part of one.
+  std::error_code append_line(std::string line);
+  void close() { fd_.reset(); }
   explicit operator bool() const { return static_cast<bool>(fd_); }
 
  private:
   emu::UniqueFd fd_;
+  off_t size_ = 0;  // bytes of whole lines
 };
 
 // The time now in UTC, as "2026-12-15T12:54:01Z".
 std::string utc_timestamp();
 
 // Writes `text` to `path` atomically: a temporary beside it, fsync, rename, fsync of the folder.
+// On failure `path` is as it was and the temporary is gone.
 std::error_code write_file_atomically(const std::filesystem::path& path, const std::string& text);
 
 // The run's files, open while it runs.
@@ -53,11 +65,12 @@ class RunRecords {
   const std::filesystem::path& dir() const { return dir_; }
 
   // Marks every record left "running" (or with no summary) as "interrupted"; drops a partial
-  // last line from its JSON Lines files. Returns the run ids it marked.
+  // last line from its JSON Lines files and a summary.json.tmp. Returns the run ids it marked.
   std::vector<std::string> mark_interrupted();
 
   // A fresh id ("20261215T125401Z", with "-2", "-3"... when taken), its folder, the open files
-  // and a first summary saying "running". `with_trace` opens trace.jsonl too.
+  // and a first summary saying "running". `with_trace` opens trace.jsonl too. On failure no
+  // folder is left behind.
   std::error_code create(const std::string& name, const nlohmann::json& first_summary,
                          bool with_trace, std::string& id, RunFiles& files, std::string& detail);
 

@@ -1,6 +1,7 @@
 #include "daemon/service/run_loop.hpp"
 
 #include <boost/asio/post.hpp>
+#include <cstdio>
 #include <numbers>
 
 namespace coverd::daemon {
@@ -87,6 +88,8 @@ asio::awaitable<void> RunLoop::loop() {
       if (stop_request_) {
         auto [kind, reason] = *stop_request_;
         co_await end_run(kind, std::move(reason));
+      } else if (paused_) {
+        co_await paused_cycle();
       } else {
         co_await cycle();
       }
@@ -102,6 +105,14 @@ asio::awaitable<void> RunLoop::loop() {
 
 asio::awaitable<void> RunLoop::pause() {
   boost::system::error_code ignored;
+  if (phase_ == Phase::running && paused_) {
+    // Sleep here, not in the driver's backoff, so that a stop request wakes the loop at once.
+    if (stop_request_ || quit_) co_return;
+    const auto due = std::min(driver_.next_connect_at(), paused_at_ + options_.link_loss_timeout);
+    timer_.expires_at(std::max(due, Clock::now() + std::chrono::milliseconds(1)));
+    co_await timer_.async_wait(asio::redirect_error(asio::use_awaitable, ignored));
+    co_return;
+  }
   if (phase_ == Phase::running && options_.lockstep && !stop_request_) {
     if (options_.lockstep_max_speedup > 0) {
       const auto due =
@@ -144,6 +155,9 @@ asio::awaitable<void> RunLoop::start_run() {
   if (!ec) ec = co_await driver_.set_counters(0, 0);
   cycles_ = 0;
   failed_cycles_ = 0;
+  paused_ = false;
+  pauses_ = 0;
+  paused_total_ = {};
   t0_ = Clock::now();
   next_tick_ = t0_;
   odometry_.reset(pose_of(options_.start_pose));
@@ -219,13 +233,52 @@ asio::awaitable<void> RunLoop::cycle() {
 
 asio::awaitable<void> RunLoop::cycle_failed(const char* what, std::error_code ec) {
   if (driver_.state() == khepera::LinkState::down) {
-    co_await end_run(RunEndKind::failed, "serial link down: " + driver_.last_error());
+    if (options_.on_link_loss == LinkLossPolicy::fail) {
+      co_await end_run(RunEndKind::failed, "serial link down: " + driver_.last_error() +
+                                               " (serial.on_link_loss is \"fail\")");
+      co_return;
+    }
+    // The robot cannot be told anything now; the reconnect's first command stops it.
+    paused_ = true;
+    ++pauses_;
+    paused_at_ = Clock::now();
+    failed_cycles_ = 0;
+    if (events_.on_paused) events_.on_paused("serial link down: " + driver_.last_error());
     co_return;
   }
   if (++failed_cycles_ >= options_.max_failed_cycles)
     co_await end_run(RunEndKind::failed, std::to_string(failed_cycles_) +
                                              " control cycles in a row failed; last: " + what +
                                              ": " + ec.message());
+}
+
+asio::awaitable<void> RunLoop::paused_cycle() {
+  const auto now = Clock::now();
+  if (now - paused_at_ >= options_.link_loss_timeout) {
+    const auto waited_s = std::chrono::duration<double>(now - paused_at_).count();
+    char text[160];
+    std::snprintf(
+        text, sizeof text,
+        "serial link down for %.1f s, longer than serial.link_loss_timeout_s: ", waited_s);
+    co_await end_run(RunEndKind::failed, text + driver_.last_error());
+    co_return;
+  }
+  if (now < driver_.next_connect_at()) co_return;  // pause() sleeps until the backoff ends
+  // Reconnects: the driver drains the new link and sends D,0,0 before this H.
+  const auto encoders = co_await driver_.read_encoders();
+  if (stop_request_ || driver_.state() != khepera::LinkState::up) co_return;
+  if (encoders) odometry_.update(encoders.value.counts, encoders.value.discontinuity);
+  resume();
+}
+
+void RunLoop::resume() {
+  const auto gap = Clock::now() - paused_at_;
+  paused_ = false;
+  paused_total_ += gap;
+  // Run time stands still while paused: the planner sees no gap in its clock.
+  t0_ += gap;
+  next_tick_ = Clock::now();
+  if (events_.on_resumed) events_.on_resumed(std::chrono::duration<double>(gap).count());
 }
 
 asio::awaitable<bool> RunLoop::stop_robot() {
@@ -241,10 +294,18 @@ asio::awaitable<void> RunLoop::end_run(RunEndKind kind, std::string reason) {
   end.kind = kind;
   end.reason = std::move(reason);
   end.robot_stopped = co_await stop_robot();
+  if (paused_) {
+    const auto gap = Clock::now() - paused_at_;
+    paused_total_ += gap;
+    t0_ += gap;
+    paused_ = false;
+  }
   end.t_s = run_time_s();
   end.d_a_m = odometry_.distance_m();
   end.pose = odometry_.pose();
   end.cycles = cycles_;
+  end.pauses = pauses_;
+  end.paused_s = std::chrono::duration<double>(paused_total_).count();
   phase_ = Phase::idle;
   stop_request_.reset();
   planner_.reset();

@@ -7,6 +7,12 @@
 // finished (the planner is done), stopped (request_stop) or failed (the link went down, the
 // planner threw); the robot is told D,0,0 as soon as the current command completes.
 //
+// Link loss during a run (on_link_loss): "fail" ends the run at once; "pause" (the default)
+// holds it, planner and odometry untouched, while the driver reconnects (its first command on
+// the new link is D,0,0, so the robot is at rest before anything else), then resumes it; a
+// pause longer than link_loss_timeout fails the run. Run time (t_s) does not advance while
+// paused.
+//
 // Pacing: realtime, a cycle every period_s of robot time, i.e. period_s / speedup of wall
 // time, with t_s the wall time since the start times speedup; lockstep (an emulator that
 // advances step_s per H), cycles back to back with t_s = cycles x step_s (or, with
@@ -30,6 +36,8 @@
 
 namespace coverd::daemon {
 
+enum class LinkLossPolicy { pause, fail };
+
 struct RunLoopOptions {
   config::RobotParams robot;
   config::WorldPose start_pose;  // where odometry starts a run
@@ -42,6 +50,8 @@ struct RunLoopOptions {
   double lockstep_max_speedup = 0.0;
   std::chrono::milliseconds idle_poll{200};
   int max_failed_cycles = 5;  // cycles in a row that fail with the link still up
+  LinkLossPolicy on_link_loss = LinkLossPolicy::pause;  // serial.on_link_loss
+  std::chrono::milliseconds link_loss_timeout{30000};   // serial.link_loss_timeout_s
 };
 
 struct CycleSample {
@@ -65,12 +75,18 @@ struct RunEnd {
   khepera::OdometryPose pose;
   std::uint64_t cycles = 0;
   bool robot_stopped = false;  // D,0,0 was acknowledged
+  int pauses = 0;              // times the run was paused by a lost link
+  double paused_s = 0.0;       // wall time spent paused
 };
 
 struct RunLoopEvents {
   std::function<void()> on_started;  // counters reset; cycles follow
   std::function<void(const CycleSample&)> on_cycle;
   std::function<void(const RunEnd&)> on_end;
+  // The link was lost and the run holds (policy "pause"); `reason` says why.
+  std::function<void(const std::string& reason)> on_paused;
+  // The link is back, the robot was told D,0,0 first, and cycles follow.
+  std::function<void(double paused_s)> on_resumed;
 };
 
 class RunLoop {
@@ -91,6 +107,7 @@ class RunLoop {
   void shutdown(std::function<void()> done);
 
   bool active() const { return phase_ != Phase::idle; }
+  bool paused() const { return paused_; }
   std::uint64_t progress() const { return progress_; }  // loop iterations, for the watchdog
   const khepera::Driver& driver() const { return driver_; }
 
@@ -104,6 +121,8 @@ class RunLoop {
   asio::awaitable<bool> stop_robot();
   asio::awaitable<void> cycle_failed(const char* what, std::error_code ec);
   asio::awaitable<void> pause();
+  asio::awaitable<void> paused_cycle();
+  void resume();
   double run_time_s() const;
   void wake();
 
@@ -121,6 +140,10 @@ class RunLoop {
   std::uint64_t progress_ = 0;
   std::uint64_t cycles_ = 0;
   int failed_cycles_ = 0;
+  bool paused_ = false;
+  int pauses_ = 0;
+  std::chrono::steady_clock::time_point paused_at_{};
+  std::chrono::steady_clock::duration paused_total_{};
   std::chrono::steady_clock::time_point t0_{};
   std::chrono::steady_clock::time_point next_tick_{};
   std::chrono::steady_clock::time_point next_poll_{};

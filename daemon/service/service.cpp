@@ -75,6 +75,7 @@ void Service::start() {
   const auto ex = io_.get_executor();
   driver_ = std::make_unique<khepera::Driver>(ex, device_->opener(ex), driver_options(c.serial));
   driver_->on_state([this](khepera::LinkState s, const std::string& m) { on_serial(s, m); });
+  driver_->on_reset([this](const std::string& m) { on_robot_reset(m); });
 
   RunLoopOptions lo;
   lo.robot = c.robot;
@@ -84,16 +85,22 @@ void Service::start() {
   lo.step_s = c.emulator.dt_ms / 1000.0;
   lo.speedup = c.emulator.speedup;
   lo.lockstep_max_speedup = options_.lockstep_max_speedup;
+  lo.on_link_loss = c.serial.pause_on_link_loss ? LinkLossPolicy::pause : LinkLossPolicy::fail;
+  lo.link_loss_timeout = std::chrono::milliseconds(
+      static_cast<std::int64_t>(std::llround(c.serial.link_loss_timeout_s * 1000.0)));
   RunLoopEvents events;
   events.on_started = [this] { on_run_started(); };
   events.on_cycle = [this](const CycleSample& s) { on_cycle(s); };
   events.on_end = [this](const RunEnd& e) { on_run_end(e); };
+  events.on_paused = [this](const std::string& reason) { on_run_paused(reason); };
+  events.on_resumed = [this](double paused_s) { on_run_resumed(paused_s); };
   loop_ = std::make_unique<RunLoop>(ex, *driver_, lo, std::move(events));
 
   ControlServerOptions so;
   so.hello = {{"daemon", "coverd"},
               {"version", COVERD_VERSION},
               {"proto", {{"major", rpc::kProtoMajor}, {"minor", rpc::kProtoMinor}}}};
+  so.idle_timeout = std::chrono::milliseconds(options_.config.control_idle_timeout_ms);
   server_ = std::make_unique<ControlServer>(ex, *this, so);
   auto fds = listen_fds();
   if (fds.size() > 1)
@@ -180,12 +187,40 @@ void Service::publish(Topic topic, const char* method, json params) {
   if (options_.observer) options_.observer(method, params);
 }
 
-void Service::record(JsonLines& lines, const json& value, const char* what) {
-  if (!run_ || !lines) return;
-  if (auto ec = lines.append(value); ec && !run_->record_failed) {
-    run_->record_failed = true;
-    spdlog::error("run {}: cannot append to {}: {}; the run goes on", run_->id, what, ec.message());
-  }
+void Service::record(ActiveRun& run, JsonLines& lines, const json& value, const char* file) {
+  if (!lines) return;
+  const auto ec = lines.append(value);
+  if (!ec) return;
+  // Stop the file here so that it stays a whole prefix of the run, with no gap inside.
+  lines.close();
+  const std::string path = (run.files.dir / file).string();
+  run.records_errors.push_back({{"file", file},
+                                {"path", path},
+                                {"message", ec.message()},
+                                {"t_s", run.last ? json(run.last->t_s) : json()}});
+  records_error(run.id, path,
+                "cannot append to " + std::string(file) + ": " + ec.message() +
+                    "; the run goes on, the file is written no further");
+}
+
+void Service::records_error(const json& run, const std::string& path, const std::string& message) {
+  spdlog::error("records: {}: {}", path, message);
+  publish(Topic::run, "error",
+          {{"what", "records"}, {"run", run}, {"path", path}, {"message", message}});
+}
+
+json link_stats_json(const khepera::DriverStats& st) {
+  return {{"commands", st.commands},
+          {"retries", st.retries},
+          {"timeouts", st.timeouts},
+          {"failures", st.failures},
+          {"bad_replies", st.bad_replies},
+          {"stale_lines", st.stale_lines},
+          {"syncs", st.syncs},
+          {"rejected_encoder_reads", st.rejected_encoder_reads},
+          {"resets", st.resets_detected},
+          {"link_downs", st.link_downs},
+          {"connects", st.connects}};
 }
 
 json Service::metrics_params(const CycleSample& s, const std::string& state) {
@@ -209,6 +244,8 @@ json Service::metrics_params(const CycleSample& s, const std::string& state) {
   m["A_r"] = areas_ ? json(areas_->covered_px) : json();
   m["pose"] = pose_json(s.pose);
   m["state"] = state;
+  // C is the last value the camera gave: frozen while the camera is down.
+  m["C_stale"] = areas_.has_value() && feed_->configured() && !camera_up_;
   return m;
 }
 
@@ -224,7 +261,7 @@ void Service::on_run_started() {
 void Service::on_cycle(const CycleSample& s) {
   if (!run_) return;
   run_->last = s;
-  record(run_->files.odometry,
+  record(*run_, run_->files.odometry,
          {{"t_s", s.t_s},
           {"x_m", s.pose.position_m.x()},
           {"y_m", s.pose.position_m.y()},
@@ -235,7 +272,7 @@ void Service::on_cycle(const CycleSample& s) {
          "odometry.jsonl");
   if (auto* emu = device_->emulator()) {
     const auto truth = emu->truth();
-    record(run_->files.trace,
+    record(*run_, run_->files.trace,
            {{"t_s", truth.time_s},
             {"x_m", truth.pose.x_m},
             {"y_m", truth.pose.y_m},
@@ -250,7 +287,7 @@ void Service::on_cycle(const CycleSample& s) {
   json m = metrics_params(s, "running");
   publish(Topic::metrics, "metrics", m);
   m["seq"] = seq_;
-  record(run_->files.metrics, m, "metrics.jsonl");
+  record(*run_, run_->files.metrics, m, "metrics.jsonl");
   run_->last_metrics = std::move(m);
 }
 
@@ -265,7 +302,7 @@ void Service::on_run_end(const RunEnd& end) {
   json m = metrics_params(last, state);
   publish(Topic::metrics, "metrics", m);
   m["seq"] = seq_;
-  record(run.files.metrics, m, "metrics.jsonl");
+  record(run, run.files.metrics, m, "metrics.jsonl");
 
   json summary = m;
   summary.erase("seq");
@@ -278,13 +315,16 @@ void Service::on_run_end(const RunEnd& end) {
   summary["robot_stopped"] = end.robot_stopped;
   summary["serial"] = options_.config.serial.device;
   summary["camera"] = options_.config.camera.source;
-  const auto& st = driver_->stats();
-  summary["link"] = {{"commands", st.commands},
-                     {"retries", st.retries},
-                     {"timeouts", st.timeouts},
-                     {"failures", st.failures}};
+  summary["link"] = link_stats_json(driver_->stats());
+  summary["pauses"] = end.pauses;
+  summary["paused_s"] = end.paused_s;
+  if (!run.records_errors.empty()) summary["records_error"] = run.records_errors;
+  // On failure summary.json still says "running" (no temporary is left): the next start marks
+  // the record interrupted, never complete.
   if (auto ec = records_.write_summary(run.id, summary))
-    spdlog::error("run {}: cannot write its summary: {}", run.id, ec.message());
+    records_error(run.id, (run.files.dir / "summary.json").string(),
+                  "cannot write the run's summary: " + ec.message() +
+                      "; the record stays unfinished and is marked interrupted at the next start");
   run_.reset();
   const std::string map_path = (run.files.dir / "map.png").string();
   feed_->end_run(map_path, [this, id = run.id, dir = run.files.dir.string(), map_path](
@@ -317,6 +357,30 @@ void Service::on_serial(khepera::LinkState s, const std::string& message) {
     spdlog::warn("serial link down: {}", message);
   publish(Topic::link, "link",
           {{"link", "serial"}, {"state", serial_up_ ? "up" : "down"}, {"message", message}});
+  update_status();
+}
+
+void Service::on_robot_reset(const std::string& message) {
+  spdlog::warn("{}", message);
+  publish(Topic::link, "link",
+          {{"link", "serial"}, {"state", "up"}, {"reset", true}, {"message", message}});
+}
+
+void Service::on_run_paused(const std::string& reason) {
+  if (!run_) return;
+  spdlog::warn("run {} paused: {}; waiting up to {} s for the link", run_->id, reason,
+               options_.config.serial.link_loss_timeout_s);
+  json m = metrics_params(run_->last.value_or(CycleSample{}), "paused");
+  m["reason"] = reason;
+  publish(Topic::metrics, "metrics", m);
+  m["seq"] = seq_;
+  record(*run_, run_->files.metrics, m, "metrics.jsonl");
+  update_status();
+}
+
+void Service::on_run_resumed(double paused_s) {
+  if (!run_) return;
+  spdlog::info("run {} resumes after {:.1f} s paused", run_->id, paused_s);
   update_status();
 }
 

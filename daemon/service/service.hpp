@@ -6,10 +6,17 @@
 // by a client is an event it was not sent):
 //   metrics {seq, run, t_s, C, D_a, D_m, E, A_t, A_o, A_r, pose {x_m, y_m, theta_deg}, state}
 //   run     {seq, run, state: "started" | "finished" | "stopped" | "failed", reason}
-//   link    {seq, link: "serial" | "camera", state: "up" | "down", message}
-// C, E and the areas are null without a camera. Metrics are published about every
-// metrics_period of wall time and once more when a run ends (its final state); a subscriber's
-// interval_ms (default 0) is the least time between two metrics events it is sent.
+//   link    {seq, link: "serial" | "camera", state: "up" | "down", message}; a serial "up"
+//           with reset: true when the robot was found to have rebooted mid-link
+//   error   {seq, what: "records", run (or null), path, message}: a run record could not be
+//           created (the start is refused) or written (the run goes on; that file stops, and
+//           the summary lists it under records_error). Sent to subscribers of "run".
+// C, E and the areas are null without a camera; C_stale is true while the camera is down and
+// C is the last value it gave. A run paused by a lost serial link publishes one metrics event
+// with state "paused" (and a reason); cycles after the reconnect publish "running" again.
+// Metrics are published about every metrics_period of wall time and once more when a run ends
+// (its final state); a subscriber's interval_ms (default 0) is the least time between two
+// metrics events it is sent.
 //
 // Thread-bound: constructed, started and shut down on the io_context's thread.
 
@@ -41,6 +48,9 @@ struct ServiceOptions {
   // "link"), then "record" {run, dir, map (path or null)} once a run's record is complete.
   std::function<void(const std::string& method, const nlohmann::json& params)> observer;
 };
+
+// The driver's counters as status and summary.json show them ("link").
+nlohmann::json link_stats_json(const khepera::DriverStats& stats);
 
 class Service final : public RequestHandler {
  public:
@@ -77,7 +87,8 @@ class Service final : public RequestHandler {
     nlohmann::json last_metrics;
     std::chrono::steady_clock::time_point last_publish{};
     std::vector<Responder> stop_waiters;
-    bool record_failed = false;
+    // One {file, path, message, t_s} per record file that failed; it is written no further.
+    nlohmann::json records_errors = nlohmann::json::array();
   };
 
   void method_status(const Responder& respond);
@@ -93,9 +104,15 @@ class Service final : public RequestHandler {
   void on_run_end(const RunEnd& end);
   void on_serial(khepera::LinkState state, const std::string& message);
   void on_camera(bool up, const std::string& message);
+  void on_robot_reset(const std::string& message);
+  void on_run_paused(const std::string& reason);
+  void on_run_resumed(double paused_s);
   nlohmann::json metrics_params(const CycleSample& sample, const std::string& state);
   void publish(Topic topic, const char* method, nlohmann::json params);
-  void record(JsonLines& lines, const nlohmann::json& value, const char* what);
+  void record(ActiveRun& run, JsonLines& lines, const nlohmann::json& value, const char* file);
+  // The `error` event {what: "records", run, path, message} and the log line.
+  void records_error(const nlohmann::json& run, const std::string& path,
+                     const std::string& message);
   void update_status();
   void watchdog_tick();
   void finish_shutdown();

@@ -46,24 +46,31 @@ void Service::on_request(const PeerCredentials& peer, const rpc::Request& reques
 
 void Service::method_status(const Responder& respond) {
   const auto stats = server_->stats();
+  const json record_errors = run_ && !run_->records_errors.empty() ? run_->records_errors : json();
   json r = {{"daemon", "coverd"},
             {"version", COVERD_VERSION},
             {"state", state_name()},
             {"run", run_ ? json(run_->id) : json()},
             {"name", run_ ? json(run_->name) : json()},
             {"t_s", run_ && run_->last ? json(run_->last->t_s) : json()},
+            // Control cycles of the run so far: its cycle rate, for load tests and benches.
+            {"cycles", run_ && run_->last ? json(run_->last->cycle) : json()},
+            {"records_error", record_errors},
+            {"paused", loop_ && loop_->paused()},
             {"metrics", run_ && !run_->last_metrics.is_null() ? run_->last_metrics : json()},
             {"link",
              {{"serial",
                {{"state", serial_up_ ? "up" : "down"},
                 {"message", serial_message_},
-                {"device", options_.config.serial.device}}},
+                {"device", options_.config.serial.device},
+                {"stats", link_stats_json(driver_->stats())}}},
               {"camera",
                {{"state", feed_->link_state()},
                 {"message", camera_message_},
                 {"source", options_.config.camera.source}}}}},
             {"clients", stats.clients},
             {"dropped", stats.dropped},
+            {"disconnected", stats.disconnected},
             {"records_dir", records_.dir().string()}};
   respond.result(r);
 }
@@ -100,8 +107,9 @@ std::optional<rpc::Error> Service::start_run(const std::string& name, std::strin
                       {"serial", options_.config.serial.device},
                       {"camera", options_.config.camera.source}};
   if (records_.create(name, first, device_->emulator() != nullptr, run.id, run.files, detail)) {
-    spdlog::error("cannot start a run: {}", detail);
-    return rpc::make_error(rpc::Code::internal_error, "records", detail);
+    // Refused before the robot moves: a run that cannot have a record would be lost.
+    records_error(nullptr, records_.dir().string(), "cannot start a run: " + detail);
+    return rpc::make_error(rpc::Code::internal_error, "records", "no run record: " + detail);
   }
   run_ = std::move(run);
   id = run_->id;

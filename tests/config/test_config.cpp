@@ -34,6 +34,7 @@ TEST(Config, EmptyDocumentGivesDefaults) {
   EXPECT_DOUBLE_EQ(c.robot.diameter_m, 0.053);
   EXPECT_DOUBLE_EQ(c.robot.ir_sensors[2].x_m, 0.025);
   EXPECT_EQ(c.control_socket, "/run/coverd/control.sock");
+  EXPECT_EQ(c.control_idle_timeout_ms, 10000);
   EXPECT_EQ(c.records_dir, "/var/lib/coverd/runs");
   EXPECT_EQ(c.http_listen, "");
 }
@@ -60,7 +61,7 @@ TEST(Config, EveryKeyIsRead) {
                "map_size": [256, 128], "reference": "/var/lib/coverd/ref.png"},
     "arena": {"width_m": 1.2, "height_m": 0.9},
     "robot": {"diameter_m": 0.055, "wheel_base_m": 0.052, "mm_per_pulse": 0.1},
-    "control": {"socket": "/tmp/c.sock"},
+    "control": {"socket": "/tmp/c.sock", "idle_timeout_ms": 2500},
     "records": {"dir": "/tmp/runs"},
     "http": {"listen": "127.0.0.1:8080"}
   })");
@@ -91,6 +92,7 @@ TEST(Config, EveryKeyIsRead) {
   EXPECT_DOUBLE_EQ(c.robot.ir_sensors[7].x_m, 0.07);
   EXPECT_DOUBLE_EQ(c.robot.ir_sensors[7].theta_deg, 70.0);
   EXPECT_EQ(c.control_socket, "/tmp/c.sock");
+  EXPECT_EQ(c.control_idle_timeout_ms, 2500);
   EXPECT_EQ(c.records_dir, "/tmp/runs");
   EXPECT_EQ(c.http_listen, "127.0.0.1:8080");
 }
@@ -124,6 +126,8 @@ const Accepted kAccepted[] = {
     {"http_ipv6", R"({"http": {"listen": "[::1]:65535"}})"},
     {"serial_device_emulator", R"({"serial": {"device": "emulator"}})"},
     {"empty_world", R"({"world": ""})"},
+    {"idle_timeout_off", R"({"control": {"idle_timeout_ms": 0}})"},
+    {"idle_timeout_max", R"({"control": {"idle_timeout_ms": 3600000}})"},
 };
 
 INSTANTIATE_TEST_SUITE_P(Config, AcceptedConfigTest, ::testing::ValuesIn(kAccepted),
@@ -235,7 +239,11 @@ const Rejected kRejected[] = {
     {"socket_number", R"({"control": {"socket": 1}})", "control.socket", "non-empty string"},
     {"socket_empty", R"({"control": {"socket": ""}})", "control.socket", "non-empty string"},
     {"control_unknown", R"({"control": {"path": "/x"}})", "control.path",
-     "expected one of: socket"},
+     "expected one of: socket, idle_timeout_ms"},
+    {"idle_timeout_negative", R"({"control": {"idle_timeout_ms": -1}})", "control.idle_timeout_ms",
+     "expected an integer in 0..3600000; got the number -1"},
+    {"idle_timeout_string", R"({"control": {"idle_timeout_ms": "10s"}})", "control.idle_timeout_ms",
+     "got the string"},
     {"records_dir_array", R"({"records": {"dir": []}})", "records.dir", "got an empty array"},
     {"records_unknown", R"({"records": {"keep": 3}})", "records.keep", "unknown key"},
     {"listen_no_port", R"({"http": {"listen": "127.0.0.1"}})", "http.listen", "HOST:PORT"},

@@ -189,6 +189,19 @@ const BadWorld kBadWorlds[] = {
     {"polygon_collinear",
      [](json& d) { set(d, "/obstacles/1/polygon", "[[0.5, 0.3], [0.6, 0.3], [0.7, 0.3]]"); },
      "obstacles[1].polygon", "non-zero area"},
+    // Found by fuzz_world: a rect so thin that it has no area next to its corner's coordinates
+    // (the same points as a polygon were refused).
+    {"rect_width_lost", [](json& d) { set(d, "/obstacles/0/rect", "[1, 0.1, 1e-17, 0.1]"); },
+     "obstacles[0].rect", "non-zero area"},
+    {"rect_width_vanishing", [](json& d) { set(d, "/obstacles/0/rect", "[0, 0, 2e-62, 0.2]"); },
+     "obstacles[0].rect", "non-zero area"},
+    {"rect_beyond_double", [](json& d) { set(d, "/obstacles/0/rect", "[1e308, 0.1, 1e308, 1]"); },
+     "obstacles[0].rect", "range of a double"},
+    {"polygon_area_beyond_double",
+     [](json& d) {
+       set(d, "/obstacles/1/polygon", "[[-1e308, -1e308], [1e308, -1e308], [0, 1e308]]");
+     },
+     "obstacles[1].polygon", "range of a double"},
     {"polygon_repeated_point",
      [](json& d) {
        set(d, "/obstacles/1/polygon", "[[0.5, 0.3], [0.6, 0.3], [0.55, 0.4], [0.5, 0.3]]");

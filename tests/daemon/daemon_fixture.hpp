@@ -47,17 +47,20 @@ struct DaemonSetup {
   int dt_ms = 20;
   std::string world = kSmallWorld;
   std::string camera = "none";
+  // Merged into the written configuration (RFC 7396 merge patch), e.g. {"serial": {...}}.
+  nlohmann::json extra = nlohmann::json::object();
 };
 
 // Writes dir/coverd.json; the socket is dir/control.sock, the records dir/runs.
 inline std::string write_config(const TempDir& dir, const DaemonSetup& s) {
-  const nlohmann::json config = {
+  nlohmann::json config = {
       {"serial", {{"device", s.device}}},
       {"world", s.world},
       {"emulator", {{"clock", s.clock}, {"speedup", s.speedup}, {"dt_ms", s.dt_ms}}},
       {"camera", {{"source", s.camera}}},
       {"control", {{"socket", dir / "control.sock"}}},
       {"records", {{"dir", dir / "runs"}}}};
+  config.merge_patch(s.extra);
   const std::string path = dir / "coverd.json";
   std::ofstream(path) << config.dump(2);
   return path;

@@ -166,6 +166,8 @@ TEST(DaemonRun, ALostLinkFailsTheRunWithAReason) {
   DaemonSetup setup;
   setup.device = emu.link;
   setup.clock = "realtime";
+  // The default policy pauses the run and waits for the line (test_serial_faults.cpp).
+  setup.extra = {{"serial", {{"on_link_loss", "fail"}}}};
   Daemon daemon(write_config(dir, setup), dir / "control.sock");
   ASSERT_TRUE(daemon.running);
   RpcClient client(daemon.socket);

@@ -1,10 +1,8 @@
 // The control socket of a running coverd daemon (PRODUCT.md, "Control socket"), coverctl's
-// exit codes, peer credentials, sd_notify and socket activation.
+// exit codes, the client cap, sd_notify and socket activation.
 
-#include <grp.h>
 #include <gtest/gtest.h>
 #include <sys/socket.h>
-#include <sys/stat.h>
 #include <sys/un.h>
 
 #include "daemon/daemon_fixture.hpp"
@@ -50,58 +48,27 @@ TEST_F(DaemonSocket, StatusNamesTheStateAndTheLinks) {
   EXPECT_EQ(s["link"]["camera"]["state"], "none");
 }
 
-TEST_F(DaemonSocket, ErrorsCarryTheirCodeAndClass) {
+// Malformed requests, each with its code, are in test_hostile_input.cpp; these are the errors
+// of well-formed requests that the daemon's state refuses.
+TEST_F(DaemonSocket, StateErrorsCarryTheirCodeAndClass) {
   RpcClient c(socket());
   struct Case {
-    std::string line;
+    std::string method;
     int code;
     std::string cls;
   };
   const std::vector<Case> cases = {
-      {"this is not json", -32700, "parse_error"},
-      {"[1,2]", -32600, "invalid_request"},
-      {R"({"jsonrpc":"1.0","id":1,"method":"status"})", -32600, "invalid_request"},
-      {R"({"jsonrpc":"2.0","id":{"x":1},"method":"status"})", -32600, "invalid_request"},
-      {R"({"jsonrpc":"2.0","id":1,"method":"frobnicate"})", -32601, "method_not_found"},
-      {R"({"jsonrpc":"2.0","id":1,"method":"start","params":{"name":5}})", -32602,
-       "invalid_params"},
-      {R"({"jsonrpc":"2.0","id":1,"method":"subscribe","params":{"topics":["weather"]}})", -32602,
-       "invalid_params"},
-      {R"({"jsonrpc":"2.0","id":1,"method":"stop"})", -32002, "no_run"},
-      {R"({"jsonrpc":"2.0","id":1,"method":"map"})", -32004, "device_unavailable"},
-      {R"({"jsonrpc":"2.0","id":1,"method":"reference"})", -32004, "device_unavailable"},
-      {std::string(R"({"jsonrpc":"2.0","id":1,"method":"status","params":)") +
-           std::string(40, '[') + std::string(40, ']') + "}",
-       -32600, "too_deep"},
+      {"stop", -32002, "no_run"},
+      {"map", -32004, "device_unavailable"},
+      {"reference", -32004, "device_unavailable"},
   };
   for (const auto& k : cases) {
-    c.send_raw(k.line + "\n");
-    std::optional<json> answer;
-    while ((answer = c.next()) && answer->contains("method")) {
-    }
-    ASSERT_TRUE(answer) << k.line;
-    EXPECT_EQ((*answer)["error"]["code"], k.code) << k.line;
-    EXPECT_EQ((*answer)["error"]["data"]["class"], k.cls) << k.line;
-    EXPECT_FALSE((*answer)["error"]["message"].get<std::string>().empty());
+    const json answer = c.call(k.method);
+    EXPECT_EQ(answer["error"]["code"], k.code) << k.method;
+    EXPECT_EQ(answer["error"]["data"]["class"], k.cls) << k.method;
+    EXPECT_FALSE(answer["error"]["message"].get<std::string>().empty());
   }
-  // Still served after all that.
   EXPECT_EQ(c.call("status")["result"]["state"], "idle");
-}
-
-TEST_F(DaemonSocket, ALineOverTheLimitIsRefusedAndTheConnectionClosed) {
-  RpcClient c(socket());
-  c.send_raw(std::string(R"({"jsonrpc":"2.0","id":1,"method":"status","params":{"x":")") +
-             std::string(70 * 1024, 'a'));
-  std::optional<json> answer;
-  while ((answer = c.next()) && answer->contains("method")) {
-  }
-  ASSERT_TRUE(answer);
-  EXPECT_EQ((*answer)["error"]["code"], -32600);
-  EXPECT_EQ((*answer)["error"]["data"]["class"], "line_too_long");
-  EXPECT_FALSE(c.next(std::chrono::seconds(2)));
-  EXPECT_TRUE(c.closed());
-  RpcClient next(socket());
-  EXPECT_EQ(next.call("status")["result"]["state"], "idle");
 }
 
 TEST_F(DaemonSocket, AtMost32Clients) {
@@ -157,45 +124,7 @@ TEST_F(DaemonSocket, SubscribeAndUnsubscribe) {
   EXPECT_EQ(error_code(c.call("subscribe", {{"interval_ms", -1}})), -32602);
 }
 
-TEST_F(DaemonSocket, APeerOutsideTheGroupMayReadButNotControl) {
-  if (::geteuid() != 0) GTEST_SKIP() << "needs root to connect as another user";
-  struct stat st {};
-  ASSERT_EQ(::stat(socket().c_str(), &st), 0);
-  EXPECT_EQ(st.st_mode & 0777, 0660u);
-  // Let nobody (not in the socket's group) reach the socket, to see the daemon's own check.
-  ::chmod(dir_->path.c_str(), 0755);
-  ::chmod(socket().c_str(), 0666);
-  int pipefd[2];
-  ASSERT_EQ(::pipe(pipefd), 0);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::close(pipefd[0]);
-    ::setgroups(0, nullptr);
-    int rc = 10;
-    if (::setgid(65534) == 0 && ::setuid(65534) == 0) {
-      try {
-        RpcClient c(socket());
-        const bool status_ok = error_code(c.call("status")) == 0;
-        const json start = c.call("start");
-        const json stop = c.call("stop");
-        rc = status_ok && error_code(start) == -32003 && error_code(stop) == -32003 &&
-                     start["error"]["data"]["class"] == "not_allowed"
-                 ? 0
-                 : 11;
-      } catch (...) {
-        rc = 12;
-      }
-    }
-    ::_exit(rc);
-  }
-  ::close(pipefd[1]);
-  ::close(pipefd[0]);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  ::chmod(socket().c_str(), 0660);
-  EXPECT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0) << "10: cannot become nobody, 11: wrong answers, 12: threw";
-}
+// Peer access, the socket's mode and the absence of TCP/UDP sockets: test_access.cpp.
 
 TEST_F(DaemonSocket, CoverctlExitCodes) {
   const std::string s = socket();

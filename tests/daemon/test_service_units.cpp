@@ -1,13 +1,16 @@
 // The daemon's pure parts: the JSON-RPC codec, base64, the access rule, records, sd_notify.
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "daemon/service/base64.hpp"
 #include "daemon/service/json_rpc.hpp"
@@ -193,6 +196,65 @@ TEST(Records, AFolderThatCannotBeMadeIsAnErrorValue) {
   EXPECT_NE(detail.find("runs"), std::string::npos) << detail;
   EXPECT_TRUE(records.list().empty());
   EXPECT_TRUE(records.mark_interrupted().empty());
+}
+
+TEST(Records, AFailedSummaryWriteKeepsTheOldOneAndLeavesNoTemporary) {
+  TempDir dir;
+  const fs::path file = dir.path / "summary.json";
+  ASSERT_FALSE(write_file_atomically(file, "{\"state\":\"running\"}\n"));
+  // The temporary lands on a full disk: ENOSPC on write.
+  fs::create_symlink("/dev/full", dir.path / "summary.json.tmp");
+  const auto ec = write_file_atomically(file, "{\"state\":\"finished\"}\n");
+  EXPECT_EQ(ec, std::errc::no_space_on_device) << ec.message();
+  std::ifstream in(file);
+  EXPECT_EQ(json::parse(in)["state"], "running");
+  EXPECT_FALSE(fs::exists(fs::symlink_status(dir.path / "summary.json.tmp")));
+}
+
+TEST(Records, ALineThatDoesNotFitIsTakenBackWhole) {
+  TempDir dir;
+  const fs::path file = dir.path / "odometry.jsonl";
+  // In a child: RLIMIT_FSIZE would cut this test binary's own files short too.
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::signal(SIGXFSZ, SIG_IGN);
+    const rlimit limit{1000, RLIM_INFINITY};
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+    JsonLines lines;
+    if (lines.open(file)) ::_exit(2);
+    for (int i = 0; i < 100; ++i) {
+      const auto ec = lines.append({{"t_s", i}, {"pad", std::string(90, 'x')}});
+      if (ec) ::_exit(ec == std::errc::file_too_large ? 0 : 3);
+    }
+    ::_exit(4);  // the limit never bit
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 0);
+  std::ifstream in(file, std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_FALSE(text.empty());
+  EXPECT_EQ(text.back(), '\n');  // 1000 bytes hold 8 whole lines of 118; the 9th went back
+  EXPECT_LT(text.size(), 1000u);
+  std::istringstream lines(text);
+  int n = 0;
+  for (std::string line; std::getline(lines, line); ++n) EXPECT_EQ(json::parse(line)["t_s"], n);
+  EXPECT_GT(n, 3);
+}
+
+TEST(Records, AStaleSummaryTemporaryGoesWhenTheRecordIsMarked) {
+  TempDir dir;
+  RunRecords records(dir.path / "runs");
+  std::string id, detail;
+  RunFiles files;
+  ASSERT_FALSE(records.create("", {}, false, id, files, detail)) << detail;
+  // A kill between writing a summary's temporary and its rename.
+  std::ofstream(files.dir / "summary.json.tmp") << R"({"state":"fini)";
+  EXPECT_EQ(records.mark_interrupted(), std::vector<std::string>{id});
+  EXPECT_FALSE(fs::exists(files.dir / "summary.json.tmp"));
+  EXPECT_EQ(records.list().at(0)["state"], "interrupted");
 }
 
 TEST(Notify, SendsDatagramsToNotifySocketAndReadsTheWatchdog) {

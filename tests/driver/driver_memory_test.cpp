@@ -128,6 +128,7 @@ TEST_F(DriverFixture, ReportsFailureAfterBoundedRetriesThenTheLinkGoesDown) {
 
 TEST_F(DriverFixture, HangUpIsDetectedAndReconnectStartsWithAStop) {
   ASSERT_FALSE(connect());
+  ASSERT_FALSE(testing::run(io, driver.read_encoders()).error);  // the counters' baseline
   ASSERT_FALSE(testing::run(io, driver.set_speed(20, 20)));
   std::vector<LinkState> states;
   driver.on_state([&](LinkState s, const std::string&) { states.push_back(s); });
@@ -138,7 +139,8 @@ TEST_F(DriverFixture, HangUpIsDetectedAndReconnectStartsWithAStop) {
   // The next command reconnects (after the backoff) and the robot first hears D,0,0.
   auto again = testing::run(io, driver.read_encoders());
   ASSERT_FALSE(again.error) << again.error.message();
-  EXPECT_TRUE(again.value.discontinuity);
+  // The robot's counters went on counting while the link was out: no re-baselining.
+  EXPECT_FALSE(again.value.discontinuity);
   ASSERT_EQ(states, (std::vector<LinkState>{LinkState::down, LinkState::up}));
   const auto last_open = std::find(robot.received.rbegin(), robot.received.rend(), "#open");
   ASSERT_NE(last_open, robot.received.rend());
@@ -207,6 +209,64 @@ TEST_F(DriverFixture, ARobotResetIsADiscontinuityNotAJump) {
   ASSERT_FALSE(after.error);
   EXPECT_TRUE(after.value.discontinuity);
   EXPECT_EQ(driver.stats().resets_detected, 1u);
+}
+
+TEST_F(DriverFixture, ALateReplyIsNeverTakenForTheAnswerToTheRetry) {
+  ASSERT_FALSE(connect());
+  good->counts = {100, 100};
+  ASSERT_FALSE(testing::run(io, driver.read_encoders()).error);  // the baseline
+  // The robot answers the next H too late: its reply (110) comes only once the driver has
+  // asked again, by which time the counters read 120. A driver that takes the first h line
+  // after its retry would report 110, and stay one reply behind.
+  std::string late;
+  int h = 0;
+  script = [&](const std::string& c) -> std::string {
+    std::string out = std::exchange(late, "");
+    if (c == "H" && h++ == 0) {
+      late = encode_reply('H', std::array<std::int32_t, 2>{110, 110});
+      good->counts = {120, 120};
+      return out;
+    }
+    return out + (*good)(c);
+  };
+  auto reading = testing::run(io, driver.read_encoders());
+  ASSERT_FALSE(reading.error) << reading.error.message();
+  EXPECT_EQ(reading.value.counts, (std::array<std::int32_t, 2>{120, 120}));
+  EXPECT_EQ(driver.stats().syncs, 1u);
+  EXPECT_EQ(driver.stats().stale_lines, 1u);  // the late h, skipped while getting back in step
+  // And the next command is answered by its own reply, not by one left over.
+  good->counts = {130, 130};
+  auto next = testing::run(io, driver.read_encoders());
+  ASSERT_FALSE(next.error);
+  EXPECT_EQ(next.value.counts, (std::array<std::int32_t, 2>{130, 130}));
+}
+
+TEST_F(DriverFixture, AStopIsNotAcknowledgedByTheLateReplyOfAnEarlierSpeed) {
+  ASSERT_FALSE(connect());
+  // D,40,40 goes unanswered on every try; its replies all come late, just before the robot
+  // answers the next line. D,0,0 must then wait for a d that answers it.
+  int late_d = 0;
+  bool silent = true;
+  script = [&](const std::string& c) -> std::string {
+    std::string out;
+    for (; late_d > 0; --late_d) out += "d\r\n";
+    if (c == "D,40,40") {
+      ++late_d;
+      return out;
+    }
+    if (c == "D,0,0" && silent) return out;  // the stop's own reply is lost
+    return out + (*good)(c);
+  };
+  EXPECT_EQ(testing::run(io, driver.set_speed(40, 40)), LinkError::timeout);
+  const auto before = robot.received.size();
+  const auto stop = testing::run(io, driver.set_speed(0, 0));
+  // Only a d after a B probe's b counts, so the lost reply shows as a failure or a retry that
+  // the robot answered, never as an early success.
+  const std::vector<std::string> sent(robot.received.begin() + before, robot.received.end());
+  EXPECT_EQ(sent.front(), "B") << "the stop waited for the robot to be in step";
+  EXPECT_EQ(stop, LinkError::timeout);
+  silent = false;
+  EXPECT_FALSE(testing::run(io, driver.set_speed(0, 0)));
 }
 
 TEST_F(DriverFixture, SpeedsAreClampedToTheProtocolRange) {

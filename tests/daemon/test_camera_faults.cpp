@@ -1,0 +1,152 @@
+// Camera faults against a real coverd daemon: a "file:" camera whose video ends mid-run, and
+// then comes back (the file re-created). The run goes on from odometry, C is frozen and marked
+// stale while the camera is down, and the source is retried every camera.retry_ms.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <optional>
+
+#include "daemon/daemon_fixture.hpp"
+#include "support/process.hpp"
+
+namespace coverd::testing {
+namespace {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+const std::string kRenderVideo = COVERD_BINARY_DIR "/render-test-video";
+
+struct CameraEvent {
+  double at_s = 0.0;
+  std::string method;
+  json params;
+};
+
+bool is_camera(const CameraEvent& e, const char* state) {
+  return e.method == "link" && e.params["link"] == "camera" && e.params["state"] == state;
+}
+
+TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWithTheFile) {
+  TempDir dir;
+  // A short recording: one strip of the paper tray, about 1.5 s at 25 frames a second.
+  const auto made = run({kRenderVideo, "--out", dir / "video", "--codec", "MJPG", "--view",
+                         "corner", "--max-strips", "1", "--step-mm", "20"});
+  ASSERT_EQ(made.code, 0) << made.err;
+  const json video = json::parse(made.out);
+  const std::string path = video["video"];
+  fs::copy_file(path, dir / "spare.avi");
+  const json corners = read_json(video["config"])["camera"]["corners"];
+
+  DaemonSetup setup;
+  setup.clock = "realtime";
+  setup.speedup = 4;  // the small tray's 31 s of robot time in about 8 s
+  setup.camera = "file:" + path;
+  setup.extra = {
+      {"camera", {{"corners", corners}, {"reference", video["reference"]}, {"retry_ms", 200}}}};
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"metrics", "run", "link"}}})), 0);
+  wait_serial_up(client);
+  const auto t0 = Clock::now();
+  const json started = client.call("start");
+  ASSERT_EQ(error_code(started), 0) << started.dump();
+  const std::string run_id = started["result"]["run"];
+
+  std::vector<CameraEvent> events;
+  std::optional<double> down_at, recreated_at, up_at;
+  std::optional<json> end;
+  auto take = [&](json m) {
+    if (!m.contains("method")) return;
+    CameraEvent e{std::chrono::duration<double>(Clock::now() - t0).count(), m["method"],
+                  m["params"]};
+    if (e.method == "run" && e.params["state"] != "started") end = e.params;
+    if (!down_at && is_camera(e, "down")) down_at = e.at_s;
+    if (recreated_at && !up_at && is_camera(e, "up")) up_at = e.at_s;
+    events.push_back(std::move(e));
+  };
+  for (auto& m : client.events) take(std::move(m));
+  client.events.clear();
+  while (!end && Clock::now() - t0 < std::chrono::seconds(60)) {
+    auto m = client.next(std::chrono::seconds(10));
+    if (!m) break;
+    take(std::move(*m));
+    // The camera has been down a while (C stale): the file comes back, as a new file.
+    if (down_at && !recreated_at && events.back().at_s > *down_at + 1.5) {
+      fs::copy_file(dir / "spare.avi", dir / "fresh.avi");
+      fs::rename(dir / "fresh.avi", path);
+      recreated_at = events.back().at_s;
+    }
+  }
+  ASSERT_TRUE(end) << "the run did not end";
+  EXPECT_EQ((*end)["state"], "finished") << end->dump();
+  ASSERT_TRUE(down_at) << "no camera down event when the video ended";
+  ASSERT_TRUE(recreated_at) << "the run ended before the test put the file back";
+  ASSERT_TRUE(up_at) << "no camera up event after the file came back";
+
+  // While down: C frozen at its last value and marked stale; the run went on (D_a grew).
+  std::optional<double> frozen_c;
+  double d_a_first = -1, d_a_last = -1;
+  int stale = 0, fresh_after = 0;
+  for (const auto& e : events) {
+    if (e.method != "metrics" || e.params["state"] != "running") continue;
+    const json& p = e.params;
+    if (e.at_s > *down_at + 0.1 && e.at_s < *recreated_at) {
+      EXPECT_EQ(p["C_stale"], true) << p.dump();
+      ASSERT_TRUE(p["C"].is_number()) << p.dump();
+      if (!frozen_c) frozen_c = p["C"].get<double>();
+      EXPECT_EQ(p["C"].get<double>(), *frozen_c);
+      if (d_a_first < 0) d_a_first = p["D_a"];
+      d_a_last = p["D_a"];
+      ++stale;
+    }
+    if (e.at_s < *down_at - 0.1) {
+      EXPECT_EQ(p["C_stale"], false) << p.dump();
+    }
+    if (e.at_s > *up_at + 0.1 && p["C_stale"] == false) ++fresh_after;
+  }
+  EXPECT_GE(stale, 5) << "metrics while the camera was down";
+  EXPECT_GT(d_a_last, d_a_first + 0.01) << "the run went on from odometry";
+  EXPECT_GE(fresh_after, 1) << "C fresh again once the camera was back";
+  const double retry_s = *up_at - *recreated_at;
+  EXPECT_LT(retry_s, 2.0);  // camera.retry_ms is 200 ms; margin for a loaded machine
+  const json summary = read_json(dir / ("runs/" + run_id + "/summary.json"));
+  EXPECT_EQ(summary["state"], "finished");
+  EXPECT_TRUE(summary["C"].is_number());
+  std::printf(
+      "camera: video ended (down) at %.2f s, C frozen at %.2f%% over %d stale metrics, file back "
+      "at %.2f s, camera up %.0f ms later, final C %.2f%%\n",
+      *down_at, frozen_c.value_or(-1), stale, *recreated_at, retry_s * 1000,
+      summary["C"].get<double>());
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
+TEST(CameraFaults, AMissingCameraDeviceIsReportedDownAndTheRunGoesOnFromOdometry) {
+  TempDir dir;
+  DaemonSetup setup;
+  setup.camera = "v4l2:" + (dir / "video9");  // never there
+  setup.extra = {{"camera",
+                  {{"corners", {{0, 0}, {640, 0}, {640, 480}, {0, 480}}},
+                   {"retry_ms", 100},
+                   {"read_timeout_ms", 200}}}};
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  json status;
+  for (int i = 0; i < 60; ++i) {  // the capture thread's first open fails within read_timeout_ms
+    status = client.call("status");
+    if (status["result"]["link"]["camera"]["state"] == "down") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(status["result"]["link"]["camera"]["state"], "down") << status.dump();
+  EXPECT_NE(status["result"]["link"]["camera"]["message"].get<std::string>().find("video9"),
+            std::string::npos)
+      << status.dump();
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
+}  // namespace
+}  // namespace coverd::testing
