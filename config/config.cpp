@@ -178,9 +178,11 @@ void read_control(const Reader& r, Config& c) {
   ObjectReader o = r.object();
   const auto socket = o.optional("socket");
   const auto idle_timeout = o.optional("idle_timeout_ms");
+  const auto max_clients = o.optional("max_clients");
   o.finish();
   if (socket) c.control_socket = socket->non_empty_string();
   if (idle_timeout) c.control_idle_timeout_ms = idle_timeout->integer(0, 3600000);
+  if (max_clients) c.control_max_clients = max_clients->integer(1, 1024);
 }
 
 bool valid_listen(const std::string& s) {

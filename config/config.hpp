@@ -72,6 +72,7 @@ struct Config {
   // control.idle_timeout_ms: a client that has not sent one complete request this long after
   // connecting is closed (0 = never); subscribers may then stay silent for good.
   int control_idle_timeout_ms = 10000;
+  int control_max_clients = 64;  // control.max_clients: connections served at once
 };
 
 // Parse a configuration document; `source` names the file in messages. Throws InputError.

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <deque>
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 namespace coverd::daemon {
@@ -22,8 +23,13 @@ using stream = asio::local::stream_protocol;
 // it. Thread-bound like the server.
 class Session : public std::enable_shared_from_this<Session> {
  public:
-  Session(ControlServer& server, stream::socket socket, PeerCredentials peer, std::size_t limit)
-      : server_(&server), socket_(std::move(socket)), peer_(std::move(peer)), limit_(limit) {}
+  Session(ControlServer& server, stream::socket socket, PeerCredentials peer, std::size_t limit,
+          std::chrono::milliseconds stuck_after)
+      : server_(&server),
+        socket_(std::move(socket)),
+        peer_(std::move(peer)),
+        limit_(limit),
+        stuck_after_(stuck_after) {}
 
   void begin(const std::string& hello, std::chrono::milliseconds idle_timeout) {
     send(std::make_shared<const std::string>(hello), false);
@@ -31,14 +37,18 @@ class Session : public std::enable_shared_from_this<Session> {
     asio::co_spawn(socket_.get_executor(), read_loop(), asio::detached);
   }
 
-  // Queues a line. A full queue drops its oldest metrics event; with none to drop, the client
-  // is not reading at all and is disconnected.
+  // Queues a line. A full queue drops its oldest metrics event; with none to drop, or with
+  // the queue full for stuck_after without one line written, the client is not reading at all
+  // and is disconnected.
   void send(std::shared_ptr<const std::string> line, bool droppable) {
     if (closed_ || closing_) return;
     if (queue_.size() >= limit_) {
+      const auto now = Clock::now();
+      if (!full_since_) full_since_ = now;
+      const bool stuck = stuck_after_.count() > 0 && now - *full_since_ >= stuck_after_;
       const auto first = queue_.begin() + (writing_ ? 1 : 0);
       auto victim = std::find_if(first, queue_.end(), [](const Item& i) { return i.droppable; });
-      if (victim == queue_.end()) {
+      if (victim == queue_.end() || stuck) {
         if (server_) ++server_->stats_.disconnected;
         asio::post(socket_.get_executor(), [self = shared_from_this()] { self->close(); });
         closing_ = true;
@@ -166,6 +176,7 @@ class Session : public std::enable_shared_from_this<Session> {
             return;
           }
           self->queue_.pop_front();
+          self->full_since_.reset();  // the client reads: a full queue is only a slow one
           self->write_next();
         });
   }
@@ -175,6 +186,8 @@ class Session : public std::enable_shared_from_this<Session> {
   asio::steady_timer idle_timer_{socket_.get_executor()};
   PeerCredentials peer_;
   std::size_t limit_;
+  std::chrono::milliseconds stuck_after_;
+  std::optional<Clock::time_point> full_since_;  // the queue full, no line written since
   std::deque<Item> queue_;
   std::string pending_;
   std::uint64_t dropped_ = 0;
@@ -313,8 +326,8 @@ asio::awaitable<void> ControlServer::accept_loop() {
       continue;
     }
     PeerCredentials peer = peer_credentials(socket.native_handle());
-    auto session =
-        std::make_shared<Session>(*this, std::move(socket), std::move(peer), options_.queue_lines);
+    auto session = std::make_shared<Session>(*this, std::move(socket), std::move(peer),
+                                             options_.queue_lines, options_.stuck_after);
     session->interval = options_.default_interval;
     sessions_.push_back(session);
     stats_.clients = sessions_.size();

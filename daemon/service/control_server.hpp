@@ -55,8 +55,11 @@ class RequestHandler {
 };
 
 struct ControlServerOptions {
-  std::size_t max_clients = 32;
-  std::size_t queue_lines = 256;                  // lines waiting to be sent to one client
+  std::size_t max_clients = 64;   // control.max_clients
+  std::size_t queue_lines = 256;  // lines waiting to be sent to one client
+  // A client whose queue has stayed full this long without one line written is not reading at
+  // all and is disconnected (a slow one only loses its oldest metrics). 0 = never.
+  std::chrono::milliseconds stuck_after{10000};
   nlohmann::json hello;                           // params of the hello notification
   std::chrono::milliseconds default_interval{0};  // least time between metrics events
   // A client that has not sent one complete, valid request this long after connecting is told

@@ -101,6 +101,7 @@ void Service::start() {
               {"version", COVERD_VERSION},
               {"proto", {{"major", rpc::kProtoMajor}, {"minor", rpc::kProtoMinor}}}};
   so.idle_timeout = std::chrono::milliseconds(options_.config.control_idle_timeout_ms);
+  so.max_clients = static_cast<std::size_t>(options_.config.control_max_clients);
   server_ = std::make_unique<ControlServer>(ex, *this, so);
   auto fds = listen_fds();
   if (fds.size() > 1)

@@ -35,6 +35,7 @@ TEST(Config, EmptyDocumentGivesDefaults) {
   EXPECT_DOUBLE_EQ(c.robot.ir_sensors[2].x_m, 0.025);
   EXPECT_EQ(c.control_socket, "/run/coverd/control.sock");
   EXPECT_EQ(c.control_idle_timeout_ms, 10000);
+  EXPECT_EQ(c.control_max_clients, 64);
   EXPECT_EQ(c.records_dir, "/var/lib/coverd/runs");
   EXPECT_EQ(c.http_listen, "");
 }
@@ -61,7 +62,7 @@ TEST(Config, EveryKeyIsRead) {
                "map_size": [256, 128], "reference": "/var/lib/coverd/ref.png"},
     "arena": {"width_m": 1.2, "height_m": 0.9},
     "robot": {"diameter_m": 0.055, "wheel_base_m": 0.052, "mm_per_pulse": 0.1},
-    "control": {"socket": "/tmp/c.sock", "idle_timeout_ms": 2500},
+    "control": {"socket": "/tmp/c.sock", "idle_timeout_ms": 2500, "max_clients": 8},
     "records": {"dir": "/tmp/runs"},
     "http": {"listen": "127.0.0.1:8080"}
   })");
@@ -93,6 +94,7 @@ TEST(Config, EveryKeyIsRead) {
   EXPECT_DOUBLE_EQ(c.robot.ir_sensors[7].theta_deg, 70.0);
   EXPECT_EQ(c.control_socket, "/tmp/c.sock");
   EXPECT_EQ(c.control_idle_timeout_ms, 2500);
+  EXPECT_EQ(c.control_max_clients, 8);
   EXPECT_EQ(c.records_dir, "/tmp/runs");
   EXPECT_EQ(c.http_listen, "127.0.0.1:8080");
 }
@@ -239,7 +241,9 @@ const Rejected kRejected[] = {
     {"socket_number", R"({"control": {"socket": 1}})", "control.socket", "non-empty string"},
     {"socket_empty", R"({"control": {"socket": ""}})", "control.socket", "non-empty string"},
     {"control_unknown", R"({"control": {"path": "/x"}})", "control.path",
-     "expected one of: socket, idle_timeout_ms"},
+     "expected one of: socket, idle_timeout_ms, max_clients"},
+    {"max_clients_zero", R"({"control": {"max_clients": 0}})", "control.max_clients",
+     "expected an integer in 1..1024; got the number 0"},
     {"idle_timeout_negative", R"({"control": {"idle_timeout_ms": -1}})", "control.idle_timeout_ms",
      "expected an integer in 0..3600000; got the number -1"},
     {"idle_timeout_string", R"({"control": {"idle_timeout_ms": "10s"}})", "control.idle_timeout_ms",

@@ -44,6 +44,7 @@ class ServerTest : public ::testing::Test {
     ControlServerOptions o;
     o.hello = {{"daemon", "test"}};
     o.queue_lines = 64;
+    o.stuck_after = stuck_after_;
     server_ = std::make_unique<ControlServer>(io_.get_executor(), handler_, o);
     server_->listen(path_, std::nullopt);
     server_->start();
@@ -58,6 +59,7 @@ class ServerTest : public ::testing::Test {
     work_.join();
     server_.reset();
   }
+  std::chrono::milliseconds stuck_after_{0};  // off unless a test's fixture sets it
   boost::asio::io_context io_{1};
   EchoHandler handler_;
   std::string path_;
@@ -135,6 +137,46 @@ TEST_F(ServerTest, AClientThatReadsNothingAtAllIsDisconnected) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   EXPECT_EQ(on_io([&] { return server_->stats().disconnected; }), 1u);
   EXPECT_EQ(on_io([&] { return server_->stats().clients; }), 0u);
+}
+
+class StuckServerTest : public ServerTest {
+ protected:
+  void SetUp() override {
+    stuck_after_ = std::chrono::milliseconds(200);
+    ServerTest::SetUp();
+  }
+};
+
+TEST_F(StuckServerTest, ASubscriberThatNeverReadsIsDroppedOnceItsQueueStaysFull) {
+  RpcClient stuck(path_);
+  stuck.call("subscribe", {{"topics", {"metrics"}}});
+  RpcClient slow(path_);
+  slow.call("subscribe", {{"topics", {"metrics"}}});
+  const std::string padding(2000, 'x');
+  const auto burst = [&](int from) {
+    on_io([&] {
+      for (int i = from; i < from + 500; ++i)
+        server_->publish(Topic::metrics, "metrics", {{"seq", i}, {"pad", padding}});
+      return 0;
+    });
+  };
+  // The first burst fills the socket buffers (writes complete until they are full), the second
+  // the queues: metrics dropped, nobody disconnected yet.
+  burst(0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  burst(500);
+  EXPECT_EQ(on_io([&] { return server_->stats().disconnected; }), 0u);
+  // The slow client reads what it was sent; the stuck one reads nothing.
+  int read = 0;
+  while (slow.next(std::chrono::milliseconds(300))) ++read;
+  EXPECT_GT(read, 10);
+  burst(1000);  // the stuck queue has been full longer than stuck_after
+  for (int i = 0; i < 50 && on_io([&] { return server_->stats().clients; }) > 1; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const auto stats = on_io([&] { return server_->stats(); });
+  EXPECT_EQ(stats.disconnected, 1u);
+  EXPECT_EQ(stats.clients, 1u);
+  EXPECT_TRUE(slow.next(std::chrono::seconds(2)));  // the slow one still gets metrics
 }
 
 TEST_F(ServerTest, IntervalThrottlesMetricsPerClient) {

@@ -71,13 +71,13 @@ TEST_F(DaemonSocket, StateErrorsCarryTheirCodeAndClass) {
   EXPECT_EQ(c.call("status")["result"]["state"], "idle");
 }
 
-TEST_F(DaemonSocket, AtMost32Clients) {
+TEST_F(DaemonSocket, AtMostMaxClientsTheDefault64) {
   std::vector<RpcClient> clients;
   // This fixture's own probes may still be closing: count from what status says.
   RpcClient first(socket());
   const int others = first.call("status")["result"]["clients"].get<int>() - 1;
   clients.push_back(std::move(first));
-  for (int i = 1 + others; i < 32; ++i) {
+  for (int i = 1 + others; i < 64; ++i) {
     clients.emplace_back(socket());
     ASSERT_TRUE(clients.back().next_event("hello", std::chrono::seconds(5))) << i;
   }
@@ -89,6 +89,11 @@ TEST_F(DaemonSocket, AtMost32Clients) {
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   RpcClient later(socket());
   EXPECT_TRUE(later.next_event("hello", std::chrono::seconds(5)));
+  // Leave the daemon as found: the next test's clients must not meet a full house.
+  clients.clear();
+  for (int i = 0; i < 100 && later.call("status")["result"]["clients"] != 1; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(later.call("status")["result"]["clients"], 1);
 }
 
 TEST_F(DaemonSocket, StartWhileRunningIsRefusedAndRunsAreListed) {

@@ -12,10 +12,9 @@
 // below: the io thread's CPU per event fanned out, times the daemon's 10 metrics events a
 // second, which needs no wall clock.
 //
-// The connection cap is 32 clients (ControlServerOptions::max_clients), so the 32 + 8
-// cannot all connect to the daemon: there 1 controlling client + 23 subscribers + 8 that never
-// read. The in-process bench (ControlServer with the cap raised to 40) takes the 32 + 8
-// and prints the io thread's CPU per metrics event fanned out: the loop's share lost to them.
+// The load, end to end: 1 controlling client + 32 subscribers + 8 that never read
+// (control.max_clients defaults to 64). The in-process bench takes the same 32 + 8 and prints
+// the io thread's CPU per metrics event fanned out: the loop's share lost to them.
 
 #include <gtest/gtest.h>
 #include <time.h>
@@ -36,7 +35,7 @@ namespace {
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-constexpr int kReaders = 23;
+constexpr int kReaders = 32;
 constexpr int kStuck = 8;
 
 // CPU time in ns of one thread (the main thread is the io thread), or of every thread.
@@ -301,7 +300,6 @@ TEST(Load, BenchFanningMetricsOutTo32SubscribersAnd8StuckClients) {
   asio::io_context io(1);
   NoMethods handler;
   daemon::ControlServerOptions o;
-  o.max_clients = 40;
   o.hello = {{"daemon", "bench"}};
   daemon::ControlServer server(io.get_executor(), handler, o);
   const std::string path = dir / "s.sock";
@@ -365,8 +363,9 @@ TEST(Load, BenchFanningMetricsOutTo32SubscribersAnd8StuckClients) {
       static_cast<unsigned long long>(stats.dropped),
       static_cast<unsigned long long>(stats.disconnected));
   EXPECT_LT(share_pct, 5.0);
-  EXPECT_EQ(stats.clients, 40u);  // metrics are droppable: a stuck subscriber only loses old ones
-  EXPECT_GT(stats.dropped, 0u);   // ... once its bounded queue is full
+  EXPECT_EQ(stats.clients,
+            40u);  // within stuck_after (10 s) a stuck subscriber only loses old metrics
+  EXPECT_GT(stats.dropped, 0u);  // ... once its bounded queue is full
   EXPECT_GT(least, kEvents / 2);
   readers.clear();
   stuck.clear();
