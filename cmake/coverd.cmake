@@ -27,6 +27,10 @@ if(_coverd_san)
   # sanitizer builds inline it differently (operator new/delete are a matching class pair).
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     list(APPEND _coverd_san_warn -Wno-mismatched-new-delete)
+    # ... and -Wmaybe-uninitialized on libstdc++'s std::regex (std::function inside _StateT) at
+    # the Sanitize build's -O1 with ASan (tests/daemon/test_systemd_units.cpp): a false alarm in
+    # the library's own code, which the normal build keeps checking.
+    list(APPEND _coverd_san_warn -Wno-maybe-uninitialized)
     # GCC 12's -Wtsan: TSan does not model the std::atomic_thread_fence in Boost.Asio's
     # std_fenced_block; Asio's cross-thread hand-offs go through its scheduler's mutex anyway.
     if(COVERD_SANITIZE STREQUAL "thread")
