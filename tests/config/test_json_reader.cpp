@@ -11,6 +11,7 @@
 #include "config/error.hpp"
 #include "config/json_reader.hpp"
 #include "config/world.hpp"
+#include "polygon_area.hpp"
 
 namespace coverd::config {
 namespace {
@@ -19,6 +20,7 @@ namespace fs = std::filesystem;
 using detail::ObjectReader;
 using detail::Reader;
 using nlohmann::json;
+using test_geometry::signed_area;
 
 // A file under a directory unique to the running test.
 fs::path test_dir() {
@@ -50,14 +52,6 @@ InputError error_of(const std::function<void()>& f) {
   }
   ADD_FAILURE() << "no InputError";
   return InputError("", "", "");
-}
-
-double signed_area(const Polygon& p) {
-  double sum = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    sum += p[i].x() * p[(i + 1) % p.size()].y() - p[(i + 1) % p.size()].x() * p[i].y();
-  }
-  return sum / 2.0;
 }
 
 TEST(SharedWorlds, AllLoadWithTheirObstacles) {

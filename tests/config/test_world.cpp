@@ -6,11 +6,13 @@
 
 #include "config/error.hpp"
 #include "config/world.hpp"
+#include "polygon_area.hpp"
 
 namespace coverd::config {
 namespace {
 
 using nlohmann::json;
+using test_geometry::signed_area;
 
 json valid_world() {
   return json::parse(R"({
@@ -21,16 +23,6 @@ json valid_world() {
                    {"polygon": [[0.5, 0.3], [0.6, 0.3], [0.55, 0.4]]} ],
     "start": {"x_m": 0.035, "y_m": 0.035, "theta_deg": 90}
   })");
-}
-
-double signed_area(const Polygon& p) {
-  double sum = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const auto& a = p[i];
-    const auto& b = p[(i + 1) % p.size()];
-    sum += a.x() * b.y() - b.x() * a.y();
-  }
-  return sum / 2.0;
 }
 
 TEST(World, ParsesValidWorld) {

@@ -2,6 +2,7 @@
 // Test helpers: temporary folders, configuration files, and coverd daemon / khepera-emu as
 // child processes, each ready when its socket or its link is.
 
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -103,6 +104,28 @@ struct Daemon {
   }
 };
 
+// One daemon (replay mode, lockstep, the serial link up) shared by a suite's cases: a suite
+// derives its fixture from this one and reaches the daemon through daemon_ and socket().
+class SharedReplayDaemon : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir;
+    daemon_ = new Daemon(write_config(*dir_, DaemonSetup{}), *dir_ / "control.sock");
+    ASSERT_TRUE(daemon_->running);
+    RpcClient c(daemon_->socket);
+    wait_serial_up(c);
+  }
+  static void TearDownTestSuite() {
+    delete daemon_;
+    daemon_ = nullptr;
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static std::string socket() { return daemon_->socket; }
+  static inline TempDir* dir_ = nullptr;
+  static inline Daemon* daemon_ = nullptr;
+};
+
 struct Emulator {
   Child child;
   std::string link;
@@ -117,6 +140,39 @@ struct Emulator {
   }
   ~Emulator() {
     if (child.pid > 0) child.finish(SIGTERM);
+  }
+};
+
+// A khepera-emu on the realtime clock and a daemon on its line, the serial link up: how the
+// tests that need the robot's own clock begin. `emu_args` are added to the emulator's, `extra`
+// is merged into the daemon's configuration. Check emu.ready and daemon.running before use;
+// emu_ready is when the emulator's clock started (its trace's t_s = 0, near enough).
+struct RealtimeRobot {
+  Emulator emu;
+  std::chrono::steady_clock::time_point emu_ready;
+  Daemon daemon;
+  RpcClient client;
+
+  RealtimeRobot(const TempDir& dir, std::vector<std::string> emu_args = {},
+                const nlohmann::json& extra = nlohmann::json::object())
+      : emu(dir / "khepera", with_realtime(std::move(emu_args))),
+        emu_ready(std::chrono::steady_clock::now()),
+        daemon(write_config(dir, setup(emu, extra)), dir / "control.sock"),
+        client(daemon.socket) {
+    if (daemon.running) wait_serial_up(client);
+  }
+
+ private:
+  static std::vector<std::string> with_realtime(std::vector<std::string> args) {
+    args.insert(args.begin(), {"--clock", "realtime"});
+    return args;
+  }
+  static DaemonSetup setup(const Emulator& emu, const nlohmann::json& extra) {
+    DaemonSetup s;
+    s.device = emu.link;
+    s.clock = "realtime";
+    s.extra = extra;
+    return s;
   }
 };
 

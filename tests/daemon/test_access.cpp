@@ -50,22 +50,7 @@ int as_nobody(F body) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
-class Access : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = new TempDir;
-    daemon_ = new Daemon(write_config(*dir_, DaemonSetup{}), *dir_ / "control.sock");
-    ASSERT_TRUE(daemon_->running);
-    RpcClient c(daemon_->socket);
-    wait_serial_up(c);
-  }
-  static void TearDownTestSuite() {
-    delete daemon_;
-    delete dir_;
-  }
-  static inline TempDir* dir_ = nullptr;
-  static inline Daemon* daemon_ = nullptr;
-};
+class Access : public SharedReplayDaemon {};
 
 TEST_F(Access, TheSocketIsNotWorldWritable) {
   EXPECT_EQ(mode_of(daemon_->socket), 0660u);

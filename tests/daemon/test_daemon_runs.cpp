@@ -83,16 +83,10 @@ TEST(DaemonRun, AWholeRunFromStartToFinishedStreamsMetrics) {
 
 TEST(DaemonRun, StopMidRunCommandsTheRobotToRestAtOnce) {
   TempDir dir;
-  Emulator emu(dir / "khepera", {"--clock", "realtime", "--trace", dir / "trace.jsonl"});
-  const auto emu_start = Clock::now();  // its clock started just before the ready line
+  RealtimeRobot robot(dir, {"--trace", dir / "trace.jsonl"});
+  auto& [emu, emu_start, daemon, client] = robot;
   ASSERT_TRUE(emu.ready.is_object());
-  DaemonSetup setup;
-  setup.device = emu.link;
-  setup.clock = "realtime";
-  Daemon daemon(write_config(dir, setup), dir / "control.sock");
   ASSERT_TRUE(daemon.running);
-  RpcClient client(daemon.socket);
-  wait_serial_up(client);
   const json started = client.call("start");
   ASSERT_EQ(error_code(started), 0) << started.dump();
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // turned, into the first strip
@@ -161,18 +155,12 @@ TEST(DaemonRun, SigtermMidRunStopsTheRobotAndWritesTheSummary) {
 
 TEST(DaemonRun, ALostLinkFailsTheRunWithAReason) {
   TempDir dir;
-  Emulator emu(dir / "khepera", {"--clock", "realtime"});
-  ASSERT_TRUE(emu.ready.is_object());
-  DaemonSetup setup;
-  setup.device = emu.link;
-  setup.clock = "realtime";
   // The default policy pauses the run and waits for the line (test_serial_faults.cpp).
-  setup.extra = {{"serial", {{"on_link_loss", "fail"}}}};
-  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  RealtimeRobot robot(dir, {}, {{"serial", {{"on_link_loss", "fail"}}}});
+  auto& [emu, emu_start, daemon, client] = robot;
+  ASSERT_TRUE(emu.ready.is_object());
   ASSERT_TRUE(daemon.running);
-  RpcClient client(daemon.socket);
   client.call("subscribe", {{"topics", {"run", "link"}}});
-  wait_serial_up(client);
   const json started = client.call("start");
   ASSERT_EQ(error_code(started), 0) << started.dump();
   const std::string run = started["result"]["run"];

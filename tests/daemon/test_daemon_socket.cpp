@@ -13,23 +13,7 @@ namespace {
 using nlohmann::json;
 
 // One daemon (replay mode, lockstep) for the protocol cases.
-class DaemonSocket : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = new TempDir;
-    daemon_ = new Daemon(write_config(*dir_, DaemonSetup{}), *dir_ / "control.sock");
-    ASSERT_TRUE(daemon_->running);
-    RpcClient c(daemon_->socket);
-    wait_serial_up(c);
-  }
-  static void TearDownTestSuite() {
-    delete daemon_;
-    delete dir_;
-  }
-  static std::string socket() { return daemon_->socket; }
-  static inline TempDir* dir_ = nullptr;
-  static inline Daemon* daemon_ = nullptr;
-};
+class DaemonSocket : public SharedReplayDaemon {};
 
 TEST_F(DaemonSocket, SaysHelloOnConnect) {
   RpcClient c(socket());

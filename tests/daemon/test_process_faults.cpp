@@ -37,16 +37,10 @@ double last_motion_s(const std::vector<json>& trace) {
 
 TEST(ProcessFaults, SigtermMidRunStopsTheRobotWritesTheSummaryAndExitsZeroWithin2s) {
   TempDir dir;
-  Emulator emu(dir / "khepera", {"--clock", "realtime", "--trace", dir / "trace.jsonl"});
-  const auto emu_start = Clock::now();
+  RealtimeRobot robot(dir, {"--trace", dir / "trace.jsonl"});
+  auto& [emu, emu_start, daemon, client] = robot;
   ASSERT_TRUE(emu.ready.is_object()) << "khepera-emu did not start";
-  DaemonSetup setup;
-  setup.device = emu.link;
-  setup.clock = "realtime";
-  Daemon daemon(write_config(dir, setup), dir / "control.sock");
   ASSERT_TRUE(daemon.running);
-  RpcClient client(daemon.socket);
-  wait_serial_up(client);
   const json started = client.call("start", {{"name", "sigterm"}});
   ASSERT_EQ(error_code(started), 0) << started.dump();
   const std::string run = started["result"]["run"];
@@ -87,15 +81,10 @@ TEST(ProcessFaults, SigtermMidRunStopsTheRobotWritesTheSummaryAndExitsZeroWithin
 
 TEST(ProcessFaults, SigtermWithTheRobotUnpluggedStillExitsZeroWithin2s) {
   TempDir dir;
-  Emulator emu(dir / "khepera", {"--clock", "realtime"});
+  RealtimeRobot robot(dir);
+  auto& [emu, emu_start, daemon, client] = robot;
   ASSERT_TRUE(emu.ready.is_object());
-  DaemonSetup setup;
-  setup.device = emu.link;
-  setup.clock = "realtime";
-  Daemon daemon(write_config(dir, setup), dir / "control.sock");
   ASSERT_TRUE(daemon.running);
-  RpcClient client(daemon.socket);
-  wait_serial_up(client);
   const json started = client.call("start");
   ASSERT_EQ(error_code(started), 0) << started.dump();
   const std::string run = started["result"]["run"];

@@ -181,7 +181,7 @@ TEST(Records, CreateAppendAndMarkInterrupted) {
   EXPECT_EQ(runs[1]["state"], "finished");
   std::ifstream in(files.dir / "metrics.jsonl");
   int lines = 0;
-  for (std::string line; std::getline(in, line); ++lines) EXPECT_NO_THROW(json::parse(line));
+  for (std::string line; std::getline(in, line); ++lines) EXPECT_TRUE(json::accept(line)) << line;
   EXPECT_EQ(lines, 2);
   EXPECT_TRUE(records.mark_interrupted().empty());  // marked once
 }

@@ -209,7 +209,7 @@ TEST(LayoutGenerator, PolygonsAreCounterClockwise) {
 // ---------------------------------------------------------------------------------------------
 // Runs
 
-struct Case {
+struct LayoutCase {
   const char* name;
   config::World (*make)();
   bool ideal;
@@ -221,7 +221,7 @@ struct Case {
 };
 
 // gtest prints a parameter in CTest names and failure messages: the name, not its bytes.
-void PrintTo(const Case& c, std::ostream* os) {
+void PrintTo(const LayoutCase& c, std::ostream* os) {
   *os << c.name;
 }
 
@@ -241,10 +241,10 @@ config::World two_rooms_right() {
   return two_rooms(0.60);
 }
 
-class LayoutRun : public ::testing::TestWithParam<Case> {};
+class LayoutRun : public ::testing::TestWithParam<LayoutCase> {};
 
 TEST_P(LayoutRun, TerminatesCoversAndDoesNotCollide) {
-  const Case& c = GetParam();
+  const LayoutCase& c = GetParam();
   SimOptions o;
   o.world = c.make();
   o.seed = 1;
@@ -268,7 +268,7 @@ TEST_P(LayoutRun, TerminatesCoversAndDoesNotCollide) {
 // Measured with the planner of the noise-weighted heading fixes (seed 1): C_reachable %, E,
 // collisions, sim s. Most of the missed floor is thin strips along walls and obstacle sides. The
 // floors are a few points below; issue 3's targets are higher.
-const Case kCases[] = {
+const LayoutCase kCases[] = {
     {"random_blocks_3", random_blocks_3, true, 93.0},           // 98.38  1.611  6  701
     {"random_blocks_7", random_blocks_7, true, 93.0},           // 98.13  1.261  1  400
     {"random_blocks_11", random_blocks_11, true, 93.0},         // 98.65  1.260  3  379
@@ -284,7 +284,7 @@ const Case kCases[] = {
 };
 
 INSTANTIATE_TEST_SUITE_P(Layouts, LayoutRun, ::testing::ValuesIn(kCases),
-                         [](const ::testing::TestParamInfo<Case>& p) {
+                         [](const ::testing::TestParamInfo<LayoutCase>& p) {
                            return std::string(p.param.name);
                          });
 

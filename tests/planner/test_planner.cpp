@@ -47,23 +47,23 @@ void check(const SimSummary& s, double min_reachable, double max_e) {
   for (const auto& sub : s.planner.subregions) EXPECT_GT(sub.strips, 0);
 }
 
-struct Case {
+struct WorldCase {
   const char* world;
   double min_ideal, max_e_ideal;
   double min_noisy, max_e_noisy;  // means over seeds 1-4
 };
 
-class WorldRun : public ::testing::TestWithParam<Case> {};
+class WorldRun : public ::testing::TestWithParam<WorldCase> {};
 
 TEST_P(WorldRun, IdealSensing) {
-  const Case& c = GetParam();
+  const WorldCase& c = GetParam();
   check(run(c.world, true, 1), c.min_ideal, c.max_e_ideal);
 }
 
 // Single noisy runs move by a few points with the seed: the floors hold for the mean over four
 // seeds, and every run keeps within 4 points (and 0.15 of E) of them.
 TEST_P(WorldRun, DefaultNoise) {
-  const Case& c = GetParam();
+  const WorldCase& c = GetParam();
   double sum_c = 0.0, sum_e = 0.0;
   const unsigned seeds[] = {1U, 2U, 3U, 4U};
   for (const unsigned seed : seeds) {
@@ -83,11 +83,11 @@ TEST_P(WorldRun, DefaultNoise) {
 // 97.23, 1.188. One block 99.22, 1.132; 96.41, 1.201. Paper tray 97.60, 1.155; 96.64, 1.326.
 // Five blocks 98.35, 1.363; 96.34, 1.510.
 INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
-                         ::testing::Values(Case{"open-tray", 99.0, 1.08, 96.0, 1.25},
-                                           Case{"one-block", 98.8, 1.16, 95.5, 1.27},
-                                           Case{"paper-tray", 97.0, 1.20, 95.5, 1.40},
-                                           Case{"five-blocks", 97.5, 1.42, 95.0, 1.58}),
-                         [](const ::testing::TestParamInfo<Case>& i) {
+                         ::testing::Values(WorldCase{"open-tray", 99.0, 1.08, 96.0, 1.25},
+                                           WorldCase{"one-block", 98.8, 1.16, 95.5, 1.27},
+                                           WorldCase{"paper-tray", 97.0, 1.20, 95.5, 1.40},
+                                           WorldCase{"five-blocks", 97.5, 1.42, 95.0, 1.58}),
+                         [](const ::testing::TestParamInfo<WorldCase>& i) {
                            std::string n = i.param.world;
                            for (char& ch : n)
                              if (ch == '-') ch = '_';
