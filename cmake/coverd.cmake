@@ -5,6 +5,13 @@ target_compile_features(coverd_options INTERFACE cxx_std_20)
 target_compile_definitions(coverd_options INTERFACE COVERD_VERSION="${PROJECT_VERSION}")
 target_compile_options(coverd_options INTERFACE -Wall -Wextra -Werror -Wpedantic -Wshadow
                                                 -Wnon-virtual-dtor)
+# Clang 14 implements C++20 coroutines, but Boost 1.74's Asio only looks for them under GCC and
+# MSVC (with clang it expects the old <experimental/coroutine>): tell it they are there, so that
+# clang (the sanitizer trees, the fuzz targets) builds the same awaitable code as GCC.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  target_compile_definitions(coverd_options INTERFACE BOOST_ASIO_HAS_CO_AWAIT=1
+                                                      BOOST_ASIO_HAS_STD_COROUTINE=1)
+endif()
 
 if(COVERD_SANITIZE STREQUAL "address")
   set(_coverd_san -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -37,23 +44,33 @@ if(_coverd_san)
       list(APPEND _coverd_san_warn -Wno-tsan)
     endif()
   endif()
+  # Clang 14's -fsanitize=function (part of undefined) puts a type check before each function
+  # and cannot emit it for the pieces a coroutine is split into ("Cannot represent a difference
+  # across sections"); the check (calls through a function pointer of the wrong type) is left
+  # out there, the other UBSan checks stay.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND COVERD_SANITIZE STREQUAL "address")
+    list(APPEND _coverd_san -fno-sanitize=function)
+  endif()
   target_compile_options(coverd_options INTERFACE ${_coverd_san} ${_coverd_san_warn})
   target_link_options(coverd_options INTERFACE ${_coverd_san})
 endif()
 
-# coverd_unity(TARGET): with COVERD_UNITY, the target's sources compile as one translation unit
-# (batches of 8), so the headers every file shares (Boost.Asio, nlohmann/json, OpenCV, Eigen) are
-# parsed, and their templates instantiated and compiled, once per batch instead of once per file:
-# under ASan+UBSan a library builds in a third of the CPU time. Libraries and programs only: test
-# files, which each define their own file-local helpers, are compiled one by one. A target whose
-# files clash when merged ("redefinition of ... {anonymous}::kUsage") sets UNITY_BUILD OFF, or
-# SKIP_UNITY_BUILD_INCLUSION on the one file, after it is declared.
+# coverd_unity(TARGET [ALWAYS]): the target's sources compile as one translation unit (batches
+# of 8), so the headers every file shares (Boost.Asio, nlohmann/json, OpenCV, Eigen, GoogleTest)
+# are parsed, and their templates instantiated and compiled, once per batch instead of once per
+# file: under ASan+UBSan a library builds in a third of the CPU time. Libraries and programs do
+# so with COVERD_UNITY (the sanitizer trees), so that the normal build still compiles each of
+# their files on its own and catches a missing include; test binaries (ALWAYS) in every tree,
+# where they are most of the build. File-local names must differ between the files of one
+# target; one whose files clash when merged sets UNITY_BUILD OFF, or SKIP_UNITY_BUILD_INCLUSION
+# on the one file, after it is declared.
 function(coverd_unity name)
-  if(COVERD_UNITY)
+  cmake_parse_arguments(ARG "ALWAYS" "" "" ${ARGN})
+  if(COVERD_UNITY OR ARG_ALWAYS)
     set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
     # GCC's -Wsubobject-linkage exempts only the main file's anonymous-namespace types; in a
     # unity file every .cpp is an included one, so it fires on every coroutine frame or class
-    # holding a file-local type. Each .cpp still gets the warning in the normal build.
+    # holding a file-local type. Each .cpp still gets the warning when built on its own.
     if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
       target_compile_options(${name} PRIVATE
                              $<$<BOOL:$<TARGET_PROPERTY:UNITY_BUILD>>:-Wno-subobject-linkage>)

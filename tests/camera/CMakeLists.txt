@@ -11,7 +11,7 @@ target_link_libraries(render-test-video PRIVATE coverd_camera coverd_config cove
 set_target_properties(render-test-video PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 # coverd measure and coverd bench camera, run as programs.
-coverd_test(test_camera_tools
+coverd_test(test_camera_tools SINGLE_THREADED
   SOURCES test_tools.cpp
   DEPS coverd_camera coverd_config nlohmann_json::nlohmann_json opencv_videoio opencv_imgcodecs)
 target_include_directories(test_camera_tools PRIVATE ${PROJECT_SOURCE_DIR}/tests)

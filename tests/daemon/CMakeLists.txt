@@ -16,7 +16,7 @@ coverd_test(test_daemon_hostile
   DEPS nlohmann_json::nlohmann_json)
 target_include_directories(test_daemon_hostile PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_dependencies(test_daemon_hostile coverd)
-coverd_test(test_jsonrpc_corpus
+coverd_test(test_jsonrpc_corpus SINGLE_THREADED
   SOURCES test_jsonrpc_corpus.cpp ${PROJECT_SOURCE_DIR}/tests/fuzz/jsonrpc_fuzz_body.cpp
   DEPS coverd_service)
 target_include_directories(test_jsonrpc_corpus PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz)

@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "daemon/daemon_fixture.hpp"
+#include "support/sanitizers.hpp"
 
 namespace coverd::testing {
 namespace {
@@ -140,7 +141,11 @@ TEST(DaemonCamera, ReplayModeSimStreamsRisingCoverageAndServesTheMap) {
   for (std::size_t i = 1; i < c.size(); ++i) EXPECT_GE(c[i], c[i - 1]) << "at " << i;
   // Lockstep with "sim" is capped at 20x real time, so the renderer keeps up.
   EXPECT_GT(c.back(), c.front() + 20.0);
-  EXPECT_GT(c.back(), 85.0);
+  // Under TSan the renderer and the coverage map run 5-15 times slower and drop the frames they
+  // cannot keep up with, so C ends lower; what C measures is checked by the other builds.
+  if (!kThreadSanitized) {
+    EXPECT_GT(c.back(), 85.0);
+  }
   const double c_end = metrics.back()["C"], d_a = metrics.back()["D_a"],
                d_m = metrics.back()["D_m"];
   EXPECT_NEAR(metrics.back()["E"].get<double>(), d_a / (d_m * c_end / 100.0), 1e-9);

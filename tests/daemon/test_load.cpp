@@ -28,6 +28,7 @@
 
 #include "daemon/daemon_fixture.hpp"
 #include "daemon/service/control_server.hpp"
+#include "support/sanitizers.hpp"
 
 namespace coverd::testing {
 namespace {
@@ -198,7 +199,7 @@ TEST(Load, SubscribersAndStuckClientsDoNotSlowTheControlLoop) {
   // clients really slow down halves the median. The decisive figure is the bench's below.
   EXPECT_GT(loaded_rate, 0.5 * idle_rate);
   EXPECT_GT(reader_events, 3L * kReaders * 5);  // metrics reached every subscriber
-  EXPECT_LT(rss_loaded - rss_before, 16 * 1024);
+  EXPECT_TRUE(rss_bound_holds(rss_loaded - rss_before, 16 * 1024)) << rss_loaded - rss_before;
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 
@@ -271,7 +272,7 @@ TEST(Load, ClientsThatNeverReadTheirAnswersAreDroppedAndTheOthersKeepReceiving) 
       "receiving; daemon RSS %ld -> %ld KiB\n",
       status["disconnected"].get<int>(), kStuck, dropped_after_s, kRequests, delivered / kStuck,
       kReaders, rss_before, rss_after);
-  EXPECT_LT(rss_after - rss_before, 16 * 1024);
+  EXPECT_TRUE(rss_bound_holds(rss_after - rss_before, 16 * 1024)) << rss_after - rss_before;
   readers.clear();
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }

@@ -1,2 +1,2 @@
-coverd_test(test_planner SOURCES test_planner.cpp test_floor_map.cpp test_layouts.cpp
+coverd_test(test_planner SINGLE_THREADED SOURCES test_planner.cpp test_floor_map.cpp test_layouts.cpp
             DEPS coverd_planner coverd_emulator coverd_khepera coverd_daemon)
