@@ -13,6 +13,8 @@
 #include <optional>
 #include <vector>
 
+#include "daemon/service/outbound_queue.hpp"
+
 namespace coverd::daemon {
 
 using nlohmann::json;
@@ -28,8 +30,7 @@ class Session : public std::enable_shared_from_this<Session> {
       : server_(&server),
         socket_(std::move(socket)),
         peer_(std::move(peer)),
-        limit_(limit),
-        stuck_after_(stuck_after) {}
+        queue_(limit, stuck_after) {}
 
   void begin(const std::string& hello, std::chrono::milliseconds idle_timeout) {
     send(std::make_shared<const std::string>(hello), false);
@@ -42,23 +43,14 @@ class Session : public std::enable_shared_from_this<Session> {
   // and is disconnected.
   void send(std::shared_ptr<const std::string> line, bool droppable) {
     if (closed_ || closing_) return;
-    if (queue_.size() >= limit_) {
-      const auto now = Clock::now();
-      if (!full_since_) full_since_ = now;
-      const bool stuck = stuck_after_.count() > 0 && now - *full_since_ >= stuck_after_;
-      const auto first = queue_.begin() + (writing_ ? 1 : 0);
-      auto victim = std::find_if(first, queue_.end(), [](const Item& i) { return i.droppable; });
-      if (victim == queue_.end() || stuck) {
-        if (server_) ++server_->stats_.disconnected;
-        asio::post(socket_.get_executor(), [self = shared_from_this()] { self->close(); });
-        closing_ = true;
-        return;
-      }
-      queue_.erase(victim);
-      ++dropped_;
-      if (server_) ++server_->stats_.dropped;
+    const auto pushed = queue_.push(std::move(line), droppable, writing_);
+    if (pushed == OutboundQueue::Push::overflow) {
+      if (server_) ++server_->stats_.disconnected;
+      asio::post(socket_.get_executor(), [self = shared_from_this()] { self->close(); });
+      closing_ = true;
+      return;
     }
-    queue_.push_back({std::move(line), droppable});
+    if (pushed == OutboundQueue::Push::dropped_one && server_) ++server_->stats_.dropped;
     if (!writing_) write_next();
   }
 
@@ -92,11 +84,6 @@ class Session : public std::enable_shared_from_this<Session> {
   Clock::time_point last_metrics{};
 
  private:
-  struct Item {
-    std::shared_ptr<const std::string> line;
-    bool droppable = false;
-  };
-
   asio::awaitable<void> read_loop() {
     auto self = shared_from_this();
     std::array<char, 8192> buffer;
@@ -166,7 +153,7 @@ class Session : public std::enable_shared_from_this<Session> {
       return;
     }
     writing_ = true;
-    auto line = queue_.front().line;
+    auto line = queue_.front();
     asio::async_write(
         socket_, asio::buffer(*line),
         [self = shared_from_this(), line](const boost::system::error_code& ec, std::size_t) {
@@ -175,8 +162,7 @@ class Session : public std::enable_shared_from_this<Session> {
             self->close();
             return;
           }
-          self->queue_.pop_front();
-          self->full_since_.reset();  // the client reads: a full queue is only a slow one
+          self->queue_.pop_written();
           self->write_next();
         });
   }
@@ -185,34 +171,35 @@ class Session : public std::enable_shared_from_this<Session> {
   stream::socket socket_;
   asio::steady_timer idle_timer_{socket_.get_executor()};
   PeerCredentials peer_;
-  std::size_t limit_;
-  std::chrono::milliseconds stuck_after_;
-  std::optional<Clock::time_point> full_since_;  // the queue full, no line written since
-  std::deque<Item> queue_;
+  OutboundQueue queue_;
   std::string pending_;
-  std::uint64_t dropped_ = 0;
   bool writing_ = false;
   bool closing_ = false;
   bool closed_ = false;
 };
 
 Responder::Responder(std::weak_ptr<Session> session, json id, bool notification)
-    : state_(std::make_shared<State>(State{std::move(session), std::move(id), notification})) {}
+    : Responder([session = std::move(session), id = std::move(id), notification](
+                    const json* result, const rpc::Error* error) {
+        if (notification) return;
+        if (auto s = session.lock())
+          s->send(std::make_shared<const std::string>(result ? rpc::result_line(id, *result)
+                                                             : rpc::error_line(id, *error)),
+                  false);
+      }) {}
+
+Responder::Responder(Sink sink) : state_(std::make_shared<State>(State{std::move(sink)})) {}
 
 void Responder::result(const json& result) const {
   if (state_->answered) return;
   state_->answered = true;
-  if (state_->notification) return;
-  if (auto s = state_->session.lock())
-    s->send(std::make_shared<const std::string>(rpc::result_line(state_->id, result)), false);
+  state_->sink(&result, nullptr);
 }
 
 void Responder::error(const rpc::Error& error) const {
   if (state_->answered) return;
   state_->answered = true;
-  if (state_->notification) return;
-  if (auto s = state_->session.lock())
-    s->send(std::make_shared<const std::string>(rpc::error_line(state_->id, error)), false);
+  state_->sink(nullptr, &error);
 }
 
 ControlServer::ControlServer(asio::any_io_executor ex, RequestHandler& handler,

@@ -32,15 +32,18 @@ class Session;
 // Answering after the client went away is harmless.
 class Responder {
  public:
+  // Where an in-process caller (the HTTP server) takes the answer: exactly one of the two
+  // pointers is set.
+  using Sink = std::function<void(const nlohmann::json* result, const rpc::Error* error)>;
+
   Responder(std::weak_ptr<Session> session, nlohmann::json id, bool notification);
+  explicit Responder(Sink sink);
   void result(const nlohmann::json& result) const;
   void error(const rpc::Error& error) const;
 
  private:
   struct State {
-    std::weak_ptr<Session> session;
-    nlohmann::json id;
-    bool notification = false;
+    Sink sink;
     bool answered = false;
   };
   std::shared_ptr<State> state_;
