@@ -1,7 +1,10 @@
 #include "config/config.hpp"
 
+#include <arpa/inet.h>
+
 #include <algorithm>
 #include <array>
+#include <cctype>
 
 #include "config/error.hpp"
 #include "config/json_reader.hpp"
@@ -185,6 +188,14 @@ void read_control(const Reader& r, Config& c) {
   if (max_clients) c.control_max_clients = max_clients->integer(1, 1024);
 }
 
+bool valid_host(const std::string& host) {
+  if (host == "localhost") return true;
+  unsigned char address[16];
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']')
+    return ::inet_pton(AF_INET6, host.substr(1, host.size() - 2).c_str(), address) == 1;
+  return ::inet_pton(AF_INET, host.c_str(), address) == 1;
+}
+
 bool valid_listen(const std::string& s) {
   const auto colon = s.rfind(':');
   if (colon == std::string::npos || colon == 0) return false;
@@ -193,19 +204,33 @@ bool valid_listen(const std::string& s) {
   if (!std::all_of(port.begin(), port.end(), [](char ch) { return ch >= '0' && ch <= '9'; })) {
     return false;
   }
-  const int n = std::stoi(port);
-  return n >= 1 && n <= 65535;
+  return std::stoi(port) <= 65535 && valid_host(s.substr(0, colon));
 }
 
-void read_http(const Reader& r, std::string& listen) {
+void read_http(const Reader& r, HttpConfig& http) {
   ObjectReader o = r.object();
-  const auto value = o.optional("listen");
+  const auto listen = o.optional("listen");
+  const auto token = o.optional("token");
   o.finish();
-  if (!value) return;
-  const char* expected = "\"HOST:PORT\" with a port in 1..65535, or \"\" for off";
-  if (!value->json().is_string()) value->fail(expected);
-  listen = value->string();
-  if (!listen.empty() && !valid_listen(listen)) value->fail(expected);
+  if (listen) {
+    const char* expected =
+        "\"HOST:PORT\" (HOST an IPv4 address, [an IPv6 address] or localhost; PORT 0..65535, 0 "
+        "for any free port), or \"\" for off";
+    if (!listen->json().is_string()) listen->fail(expected);
+    http.listen = listen->string();
+    if (!http.listen.empty() && !valid_listen(http.listen)) listen->fail(expected);
+  }
+  if (token) {
+    const char* expected = "a string of 16..256 letters, digits or -._~ (or \"\" for a random one)";
+    if (!token->json().is_string()) token->fail(expected);
+    http.token = token->string();
+    const bool ok = std::all_of(http.token.begin(), http.token.end(), [](char ch) {
+      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '.' || ch == '_' ||
+             ch == '~';
+    });
+    if (!http.token.empty() && (!ok || http.token.size() < 16 || http.token.size() > 256))
+      token->fail(expected);
+  }
 }
 
 }  // namespace
@@ -257,7 +282,7 @@ Config parse_config(const nlohmann::json& doc, const std::string& source) {
   if (robot) c.robot = parse_robot_params(robot->json(), source, robot->path());
   if (control) read_control(*control, c);
   if (records) read_single_string(*records, "dir", c.records_dir);
-  if (http) read_http(*http, c.http_listen);
+  if (http) read_http(*http, c.http);
   return c;
 }
 

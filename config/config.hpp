@@ -58,6 +58,17 @@ struct ArenaConfig {
   double height_m = 0.75;  // arena.height_m
 };
 
+// http.*: the live page, /events, /map.png and Prometheus /metrics (PRODUCT.md).
+struct HttpConfig {
+  // "HOST:PORT" ("" = off). HOST: an IPv4 address, [an IPv6 address] or localhost; port 0
+  // takes any free port (logged, and in `status`).
+  std::string listen;
+  // Whoever shows this (Authorization: Bearer TOKEN) may start and stop runs from the page.
+  // "" = a fresh random token at each daemon start, handed to allowed socket peers by the
+  // `dashboard` method (coverctl dashboard).
+  std::string token;
+};
+
 struct Config {
   std::filesystem::path source;  // the file this was read from ("" for defaults)
   SerialConfig serial;
@@ -68,7 +79,7 @@ struct Config {
   RobotParams robot;                                        // robot.*
   std::string control_socket = "/run/coverd/control.sock";  // control.socket
   std::string records_dir = "/var/lib/coverd/runs";         // records.dir
-  std::string http_listen;                                  // http.listen ("" = off)
+  HttpConfig http;                                          // http.*
   // control.idle_timeout_ms: a client that has not sent one complete request this long after
   // connecting is closed (0 = never); subscribers may then stay silent for good.
   int control_idle_timeout_ms = 10000;

@@ -37,7 +37,7 @@ TEST(Config, EmptyDocumentGivesDefaults) {
   EXPECT_EQ(c.control_idle_timeout_ms, 10000);
   EXPECT_EQ(c.control_max_clients, 64);
   EXPECT_EQ(c.records_dir, "/var/lib/coverd/runs");
-  EXPECT_EQ(c.http_listen, "");
+  EXPECT_EQ(c.http.listen, "");
 }
 
 TEST(Config, EmptySectionsGiveDefaults) {
@@ -96,7 +96,7 @@ TEST(Config, EveryKeyIsRead) {
   EXPECT_EQ(c.control_idle_timeout_ms, 2500);
   EXPECT_EQ(c.control_max_clients, 8);
   EXPECT_EQ(c.records_dir, "/tmp/runs");
-  EXPECT_EQ(c.http_listen, "127.0.0.1:8080");
+  EXPECT_EQ(c.http.listen, "127.0.0.1:8080");
 }
 
 struct Accepted {
@@ -126,6 +126,8 @@ const Accepted kAccepted[] = {
     {"map_size_max", R"({"camera": {"map_size": [8192, 1]}})"},
     {"http_off", R"({"http": {"listen": ""}})"},
     {"http_ipv6", R"({"http": {"listen": "[::1]:65535"}})"},
+    {"http_any_port", R"({"http": {"listen": "127.0.0.1:0", "token": "abcdefghijklmnop"}})"},
+    {"http_localhost", R"({"http": {"listen": "localhost:8080", "token": ""}})"},
     {"serial_device_emulator", R"({"serial": {"device": "emulator"}})"},
     {"empty_world", R"({"world": ""})"},
     {"idle_timeout_off", R"({"control": {"idle_timeout_ms": 0}})"},
@@ -251,8 +253,12 @@ const Rejected kRejected[] = {
     {"records_dir_array", R"({"records": {"dir": []}})", "records.dir", "got an empty array"},
     {"records_unknown", R"({"records": {"keep": 3}})", "records.keep", "unknown key"},
     {"listen_no_port", R"({"http": {"listen": "127.0.0.1"}})", "http.listen", "HOST:PORT"},
-    {"listen_port_zero", R"({"http": {"listen": "127.0.0.1:0"}})", "http.listen", "1..65535"},
-    {"listen_port_big", R"({"http": {"listen": "127.0.0.1:65536"}})", "http.listen", "1..65535"},
+    {"listen_port_big", R"({"http": {"listen": "127.0.0.1:65536"}})", "http.listen", "0..65535"},
+    {"listen_host_name", R"({"http": {"listen": "example.org:80"}})", "http.listen", "IPv4"},
+    {"listen_host_bad_v6", R"({"http": {"listen": "[::g]:80"}})", "http.listen", "IPv6"},
+    {"token_short", R"({"http": {"token": "abc"}})", "http.token", "16..256"},
+    {"token_space", R"({"http": {"token": "0123456789 abcdef"}})", "http.token", "16..256"},
+    {"token_number", R"({"http": {"token": 12}})", "http.token", "got the number 12"},
     {"listen_port_text", R"({"http": {"listen": "localhost:http"}})", "http.listen", "HOST:PORT"},
     {"listen_no_host", R"({"http": {"listen": ":8080"}})", "http.listen", "HOST:PORT"},
     {"listen_number", R"({"http": {"listen": 8080}})", "http.listen", "got the number 8080"},

@@ -88,7 +88,7 @@ json config_json(const Config& c) {
       {"robot", robot_json(c.robot)},
       {"control", {{"socket", c.control_socket}, {"idle_timeout_ms", c.control_idle_timeout_ms}}},
       {"records", {{"dir", c.records_dir}}},
-      {"http", {{"listen", c.http_listen}}}};
+      {"http", {{"listen", c.http.listen}, {"token", c.http.token}}}};
 }
 
 bool finite_positive(double x) {
@@ -127,7 +127,7 @@ void check_ranges(const Config& c) {
     FUZZ_CHECK(std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.theta_deg));
   FUZZ_CHECK(!c.control_socket.empty() && !c.records_dir.empty());
   FUZZ_CHECK(c.control_idle_timeout_ms >= 0);
-  if (!c.http_listen.empty()) FUZZ_CHECK(c.http_listen.find(':') != std::string::npos);
+  if (!c.http.listen.empty()) FUZZ_CHECK(c.http.listen.find(':') != std::string::npos);
 }
 
 // Written back, the config loads again to the same values.
