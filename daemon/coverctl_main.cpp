@@ -43,6 +43,8 @@ constexpr const char* kHelp =
     "                      ends or Ctrl-C; --json prints the raw events as JSON Lines\n"
     "  map --out PNG       save the current false-colour coverage map\n"
     "  runs [--json]       the run records\n"
+    "  dashboard           the address of the daemon's live page (http.listen); for a user who\n"
+    "                      may start and stop runs, with the token that shows the buttons\n"
     "\n"
     "Exit status: 0 ok, 1 the daemon answered an error (or a tailed run failed), 2 bad usage,\n"
     "3 cannot connect to the daemon.\n";
@@ -296,7 +298,8 @@ int main(int argc, char** argv) {
       return usage("'" + a + "' is not an option of '" + command + "'");
     }
   }
-  const std::vector<std::string> commands{"status", "start", "stop", "tail", "map", "runs"};
+  const std::vector<std::string> commands{"status", "start", "stop",     "tail",
+                                          "map",    "runs",  "dashboard"};
   if (std::find(commands.begin(), commands.end(), command) == commands.end())
     return usage("unknown command '" + command + "'");
   if (command == "map" && !out) return usage("map needs --out PNG");
@@ -319,6 +322,14 @@ int main(int argc, char** argv) {
     }
     if (command == "tail") return cmd_tail(client, as_json);
     if (command == "map") return cmd_map(client, *out);
+    if (command == "dashboard") {
+      const json r = client.call("dashboard");
+      const json control_url = r.value("control_url", json());
+      std::cout << (control_url.is_string() ? control_url.get<std::string>()
+                                            : r.value("url", "?") + "  (read-only)")
+                << '\n';
+      return kOk;
+    }
     return cmd_runs(client, as_json);
   } catch (const Failure& f) {
     std::cerr << "coverctl: " << f.message << '\n';

@@ -16,4 +16,4 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/install/coverd.service coverd.socket
 install(FILES coverd.sysusers DESTINATION lib/sysusers.d RENAME coverd.conf)
 install(FILES coverd.tmpfiles DESTINATION lib/tmpfiles.d RENAME coverd.conf)
 install(FILES coverd.json DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/coverd)
-install(FILES coverd.json DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
+install(FILES coverd.json coverd-http.conf DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)

@@ -2,9 +2,16 @@
 coverd_library(coverd_service
   SOURCES json_rpc.cpp base64.cpp peer_access.cpp control_server.cpp records.cpp
           coverage_feed.cpp camera_feed.cpp run_loop.cpp notify.cpp service.cpp service_methods.cpp daemon_tool.cpp
-          demo_tool.cpp
+          demo_tool.cpp http_server.cpp prometheus.cpp ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp
   DEPS coverd_daemon coverd_emulator_pty coverd_khepera coverd_planner coverd_metrics
        nlohmann_json::nlohmann_json spdlog::spdlog Boost::program_options)
+# The dashboard page, compiled in: the daemon serves it with no file to find at run time.
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/dashboard/index.html
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp -P ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/embed.cmake
+  DEPENDS dashboard/index.html dashboard/embed.cmake
+  COMMENT "Embedding the dashboard page")
 # COVERD_UNITY: demo_tool.cpp and daemon_tool.cpp each have a file-local kUsage.
 set_source_files_properties(demo_tool.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 # The camera thread (camera_feed.cpp) and coverd demo; kept out of the interface.

@@ -181,6 +181,7 @@ asio::awaitable<void> RunLoop::start_run() {
 }
 
 asio::awaitable<void> RunLoop::cycle() {
+  const auto began = Clock::now();
   const auto encoders = co_await driver_.read_encoders();
   if (stop_request_) co_return;
   if (!encoders) {
@@ -219,6 +220,7 @@ asio::awaitable<void> RunLoop::cycle() {
     co_return;
   }
   if (planner_->done()) {
+    sample.duration_s = std::chrono::duration<double>(Clock::now() - began).count();
     if (events_.on_cycle) events_.on_cycle(sample);
     co_await end_run(RunEndKind::finished, "the planner has covered all the floor it found");
     co_return;
@@ -228,6 +230,7 @@ asio::awaitable<void> RunLoop::cycle() {
     co_return;
   }
   failed_cycles_ = 0;
+  sample.duration_s = std::chrono::duration<double>(Clock::now() - began).count();
   if (events_.on_cycle) events_.on_cycle(sample);
 }
 
@@ -308,7 +311,6 @@ asio::awaitable<void> RunLoop::end_run(RunEndKind kind, std::string reason) {
   end.paused_s = std::chrono::duration<double>(paused_total_).count();
   phase_ = Phase::idle;
   stop_request_.reset();
-  planner_.reset();
   next_poll_ = Clock::now() + options_.idle_poll;
   if (events_.on_end) events_.on_end(end);
 }

@@ -62,6 +62,7 @@ struct CycleSample {
   std::array<std::int32_t, 2> counts{};
   std::array<int, 8> ir{};
   planner::WheelSpeeds speeds;
+  double duration_s = 0.0;  // wall time of the cycle: H and N asked and answered, planner, D
 };
 
 enum class RunEndKind { finished, stopped, failed };
@@ -110,6 +111,8 @@ class RunLoop {
   bool paused() const { return paused_; }
   std::uint64_t progress() const { return progress_; }  // loop iterations, for the watchdog
   const khepera::Driver& driver() const { return driver_; }
+  // The planner of the active run, or of the last one until the next starts (null before any).
+  const planner::Planner* planner() const { return planner_ ? &*planner_ : nullptr; }
 
  private:
   enum class Phase { idle, starting, running };

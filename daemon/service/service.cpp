@@ -43,6 +43,7 @@ Service::Service(asio::io_context& io, ServiceOptions options, std::unique_ptr<C
       shutdown_timer_(io) {}
 
 Service::~Service() {
+  if (http_) http_->stop();
   if (server_) server_->stop();
   if (feed_) feed_->stop();
 }
@@ -60,17 +61,21 @@ void Service::start() {
   device.world = options_.world;
   device.emulator = c.emulator;
   device_ = std::make_unique<RobotDevice>(device);
-  arena_area_m2_ = c.arena.width_m * c.arena.height_m;
+  arena_width_m_ = c.arena.width_m;
+  arena_height_m_ = c.arena.height_m;
   if (auto* emu = device_->emulator()) {
     spdlog::info("replay mode: the built-in emulator serves {} on {}", options_.world.name,
                  emu->tty());
     // The rendered camera films the world itself, and sees it where the emulator has it.
-    arena_area_m2_ = options_.world.width_m * options_.world.height_m;
+    arena_width_m_ = options_.world.width_m;
+    arena_height_m_ = options_.world.height_m;
     feed_->set_true_position([emu]() -> std::optional<TruePosition> {
       const auto truth = emu->truth();
       return TruePosition{truth.time_s, truth.pose.x_m, truth.pose.y_m};
     });
   }
+
+  arena_area_m2_ = arena_width_m_ * arena_height_m_;
 
   const auto ex = io_.get_executor();
   driver_ = std::make_unique<khepera::Driver>(ex, device_->opener(ex), driver_options(c.serial));
@@ -125,6 +130,7 @@ void Service::start() {
   feed_events.on_link = [this](bool up, const std::string& m) { on_camera(up, m); };
   feed_->start(std::move(feed_events));
 
+  start_http();
   server_->start();
   loop_->start();
 
@@ -172,6 +178,7 @@ void Service::finish_shutdown() {
   }
   watchdog_timer_.cancel();
   status_timer_.cancel();
+  if (http_) http_->stop();
   if (server_) server_->stop();
   feed_->stop();
   if (on_shutdown_) std::exchange(on_shutdown_, nullptr)();
@@ -185,6 +192,7 @@ std::string Service::state_name() const {
 void Service::publish(Topic topic, const char* method, json params) {
   params["seq"] = ++seq_;
   if (server_) server_->publish(topic, method, params);
+  if (http_) http_->publish(method, params);
   if (options_.observer) options_.observer(method, params);
 }
 
@@ -260,6 +268,8 @@ void Service::on_run_started() {
 }
 
 void Service::on_cycle(const CycleSample& s) {
+  ++cycles_total_;
+  cycle_durations_.observe(s.duration_s);
   if (!run_) return;
   run_->last = s;
   record(*run_, run_->files.odometry,
@@ -303,6 +313,8 @@ void Service::on_run_end(const RunEnd& end) {
   json m = metrics_params(last, state);
   publish(Topic::metrics, "metrics", m);
   m["seq"] = seq_;
+  last_metrics_ = m;
+  ++runs_ended_[state];
   record(run, run.files.metrics, m, "metrics.jsonl");
 
   json summary = m;

@@ -22,6 +22,7 @@
 
 #include <boost/asio/io_context.hpp>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -31,7 +32,9 @@
 #include "daemon/robot_device.hpp"
 #include "daemon/service/control_server.hpp"
 #include "daemon/service/coverage_feed.hpp"
+#include "daemon/service/http_server.hpp"
 #include "daemon/service/notify.hpp"
+#include "daemon/service/prometheus.hpp"
 #include "daemon/service/records.hpp"
 #include "daemon/service/run_loop.hpp"
 
@@ -75,6 +78,9 @@ class Service final : public RequestHandler {
   std::optional<rpc::Error> start_run(const std::string& name, std::string& id);
   bool serial_up() const { return serial_up_; }
   const std::string& control_socket() const { return options_.config.control_socket; }
+  // The page's address ("" without http.listen) and the token that lets it start and stop.
+  std::string http_url() const { return http_ ? http_->url() : std::string(); }
+  std::string http_token() const { return http_ ? http_->token() : std::string(); }
 
  private:
   struct ActiveRun {
@@ -98,6 +104,11 @@ class Service final : public RequestHandler {
   void method_map(const Responder& respond);
   void method_reference(const PeerCredentials& peer, const Responder& respond);
   void method_runs(const Responder& respond);
+  void method_graph(const Responder& respond);
+  void method_dashboard(const PeerCredentials& peer, const Responder& respond);
+  void start_http();
+  // GET /metrics: the Prometheus text.
+  std::string metrics_text() const;
 
   void on_run_started();
   void on_cycle(const CycleSample& sample);
@@ -127,6 +138,7 @@ class Service final : public RequestHandler {
   std::unique_ptr<khepera::Driver> driver_;
   std::unique_ptr<RunLoop> loop_;
   std::unique_ptr<ControlServer> server_;
+  std::unique_ptr<HttpServer> http_;  // http.listen
   asio::steady_timer watchdog_timer_;
   asio::steady_timer status_timer_;
   asio::steady_timer shutdown_timer_;
@@ -134,6 +146,12 @@ class Service final : public RequestHandler {
   std::optional<CoverageAreas> areas_;
   double floor_area_m2_ = 0.0;  // for D_m without a camera: the world's free floor
   double arena_area_m2_ = 0.0;  // what the camera's map spans: the world in replay mode
+  double arena_width_m_ = 0.0, arena_height_m_ = 0.0;
+  // For /metrics: every control cycle's wall time, and runs by how they ended, since start.
+  Histogram cycle_durations_{{0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 1.0}};
+  std::uint64_t cycles_total_ = 0;
+  std::map<std::string, std::uint64_t> runs_ended_;
+  nlohmann::json last_metrics_;  // the last metrics event of the last run
   std::uint64_t seq_ = 0;
   std::uint64_t last_progress_ = 0;
   bool serial_up_ = false;

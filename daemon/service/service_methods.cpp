@@ -4,6 +4,9 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <numbers>
+
 #include "daemon/service/base64.hpp"
 #include "daemon/service/service.hpp"
 
@@ -36,11 +39,15 @@ void Service::on_request(const PeerCredentials& peer, const rpc::Request& reques
     method_runs(respond);
   } else if (m == "reference") {
     method_reference(peer, respond);
+  } else if (m == "graph") {
+    method_graph(respond);
+  } else if (m == "dashboard") {
+    method_dashboard(peer, respond);
   } else {
     respond.error(rpc::make_error(rpc::Code::method_not_found,
                                   "unknown method '" + m +
                                       "'; methods: status, start, stop, subscribe, unsubscribe, "
-                                      "map, runs, reference"));
+                                      "map, runs, reference, graph, dashboard"));
   }
 }
 
@@ -71,7 +78,16 @@ void Service::method_status(const Responder& respond) {
             {"clients", stats.clients},
             {"dropped", stats.dropped},
             {"disconnected", stats.disconnected},
-            {"records_dir", records_.dir().string()}};
+            {"records_dir", records_.dir().string()},
+            {"arena", {{"width_m", arena_width_m_}, {"height_m", arena_height_m_}}},
+            {"robot", {{"diameter_m", options_.config.robot.diameter_m}}},
+            // The deskewed map's pixels: the top of the map PNG, above its caption strip.
+            {"map", {{"size_px", options_.config.camera.map_size}}},
+            {"http", http_ ? json({{"url", http_->url()},
+                                   {"clients", http_->stats().clients},
+                                   {"streams", http_->stats().streams},
+                                   {"dropped", http_->stats().dropped}})
+                           : json()}};
   respond.result(r);
 }
 
@@ -170,6 +186,171 @@ void Service::method_runs(const Responder& respond) {
   json runs = json::array();
   for (auto& r : records_.list()) runs.push_back(std::move(r));
   respond.result({{"runs", runs}, {"records_dir", records_.dir().string()}});
+}
+
+namespace {
+
+const char* mode_name(planner::Mode m) {
+  switch (m) {
+    case planner::Mode::Normal:
+      return "normal";
+    case planner::Mode::Boundary:
+      return "boundary";
+    case planner::Mode::Travel:
+      return "travel";
+  }
+  return "normal";
+}
+
+const char* landmark_name(planner::LandmarkKind k) {
+  switch (k) {
+    case planner::LandmarkKind::StripEnd:
+      return "strip_end";
+    case planner::LandmarkKind::ConcaveCorner:
+      return "concave_corner";
+    case planner::LandmarkKind::ConvexCorner:
+      return "convex_corner";
+    case planner::LandmarkKind::Unexplored:
+      return "unexplored";
+  }
+  return "strip_end";
+}
+
+const char* edge_name(planner::EdgeKind k) {
+  switch (k) {
+    case planner::EdgeKind::Strip:
+      return "strip";
+    case planner::EdgeKind::Boundary:
+      return "boundary";
+    case planner::EdgeKind::Travel:
+      return "travel";
+  }
+  return "strip";
+}
+
+}  // namespace
+
+// The planner's graph, in its own (odometry) frame, which starts at the world's start pose.
+void Service::method_graph(const Responder& respond) {
+  const planner::Planner* p = loop_ ? loop_->planner() : nullptr;
+  if (!p) return respond.result({{"run", nullptr}});
+  const planner::Snapshot s = p->snapshot();
+  json landmarks = json::array();
+  for (const auto& l : s.landmarks)
+    landmarks.push_back(
+        {{"kind", landmark_name(l.kind)}, {"x_m", l.x_m}, {"y_m", l.y_m}, {"visited", l.visited}});
+  json edges = json::array();
+  for (const auto& e : s.edges)
+    edges.push_back(
+        {{"from", e.from}, {"to", e.to}, {"kind", edge_name(e.kind)}, {"length_m", e.length_m}});
+  json subregions = json::array();
+  for (const auto& r : s.subregions)
+    subregions.push_back(
+        {{"strips", r.strips},
+         {"x_min_m", r.x_min_m},
+         {"x_max_m", r.x_max_m},
+         {"y_min_m", r.y_min_m},
+         {"y_max_m", r.y_max_m},
+         {"area_m2", r.area_m2},
+         {"state", r.state == planner::SubregionState::Covered ? "covered" : "active"}});
+  respond.result(
+      {{"run", run_ ? json(run_->id) : last_metrics_.value("run", json())},
+       {"mode", mode_name(s.mode)},
+       {"done", s.done},
+       {"action", s.action},
+       {"pose",
+        {{"x_m", s.x_m}, {"y_m", s.y_m}, {"theta_deg", s.theta_rad * 180.0 / std::numbers::pi}}},
+       {"landmarks", landmarks},
+       {"edges", edges},
+       {"subregions", subregions},
+       {"stalls", s.stalls},
+       {"heading_fixes", s.heading_fixes}});
+}
+
+// The page's address; with the token only for peers that may control runs.
+void Service::method_dashboard(const PeerCredentials& peer, const Responder& respond) {
+  if (!http_)
+    return respond.error(rpc::make_error(
+        rpc::Code::device_unavailable, "http_off",
+        "no HTTP listener: set http.listen in " + (options_.config.source.empty()
+                                                       ? std::string("the configuration")
+                                                       : options_.config.source.string())));
+  const bool control = may_control(peer, ::geteuid(), control_group_);
+  const std::string url = http_->url();
+  respond.result({{"url", url},
+                  {"control", control},
+                  {"control_url", control ? json(url + "#token=" + http_->token()) : json()}});
+}
+
+void Service::start_http() {
+  const config::HttpConfig& h = options_.config.http;
+  if (h.listen.empty()) return;
+  HttpServerOptions ho;
+  ho.listen = h.listen;
+  ho.token = h.token.empty() ? random_token() : h.token;
+  http_ = std::make_unique<HttpServer>(
+      io_.get_executor(), *this, [this] { return metrics_text(); }, ho);
+  http_->listen();
+  http_->start();
+  spdlog::info(
+      "http: {} (the page, /events, /map.png, /metrics){}", http_->url(),
+      h.token.empty() ? "; coverctl dashboard prints the page's address with its token" : "");
+}
+
+std::string Service::metrics_text() const {
+  Exposition x;
+  x.family("coverd_info", "gauge", "The daemon's version (always 1).");
+  x.sample("coverd_info", 1, {{"version", COVERD_VERSION}});
+  x.family("coverd_run_active", "gauge", "1 while a coverage run is active.");
+  x.sample("coverd_run_active", run_ ? 1 : 0);
+  const json& m = run_ && !run_->last_metrics.is_null() ? run_->last_metrics : last_metrics_;
+  // The figures of the active run, else of the last one; absent before any.
+  const auto figure = [&](const char* name, const char* key, const char* help) {
+    x.family(name, "gauge", help);
+    if (m.is_object() && m.contains(key) && m[key].is_number())
+      x.sample(name, m[key].get<double>());
+  };
+  figure("coverd_coverage_percent", "C", "Coverage C from the camera (percent, 0..100).");
+  figure("coverd_distance_metres", "D_a", "Distance D_a driven, from the encoders (metres).");
+  figure("coverd_efficiency", "E", "Efficiency E = D_a / (D_m x C).");
+  figure("coverd_run_seconds", "t_s", "Run time t (seconds).");
+  x.family("coverd_link_up", "gauge", "1 when the link is up.");
+  x.sample("coverd_link_up", serial_up_ ? 1 : 0, {{"link", "serial"}});
+  x.sample("coverd_link_up", feed_->link_state() == std::string("up") ? 1 : 0,
+           {{"link", "camera"}});
+  x.family("coverd_control_cycles_total", "counter", "Control cycles run, all runs.");
+  x.sample("coverd_control_cycles_total", static_cast<double>(cycles_total_));
+  x.histogram("coverd_control_cycle_duration_seconds",
+              "Wall time of a control cycle: encoders and IR read, planner, speeds sent.",
+              cycle_durations_);
+  x.family("coverd_runs_total", "counter", "Runs ended, by how they ended.");
+  for (const char* state : {"finished", "stopped", "failed"}) {
+    const auto it = runs_ended_.find(state);
+    x.sample("coverd_runs_total", it == runs_ended_.end() ? 0.0 : static_cast<double>(it->second),
+             {{"state", state}});
+  }
+  const auto socket = server_->stats();
+  const auto web = http_->stats();
+  x.family("coverd_events_dropped_total", "counter",
+           "Metrics events dropped from slow clients' queues.");
+  x.sample("coverd_events_dropped_total", static_cast<double>(socket.dropped),
+           {{"sink", "socket"}});
+  x.sample("coverd_events_dropped_total", static_cast<double>(web.dropped), {{"sink", "http"}});
+  x.family("coverd_clients_disconnected_total", "counter",
+           "Clients disconnected because they stopped reading.");
+  x.sample("coverd_clients_disconnected_total", static_cast<double>(socket.disconnected),
+           {{"sink", "socket"}});
+  x.sample("coverd_clients_disconnected_total", static_cast<double>(web.disconnected),
+           {{"sink", "http"}});
+  x.family("coverd_clients", "gauge", "Clients connected.");
+  x.sample("coverd_clients", static_cast<double>(socket.clients), {{"sink", "socket"}});
+  x.sample("coverd_clients", static_cast<double>(web.clients), {{"sink", "http"}});
+  const auto link = driver_->stats();
+  x.family("coverd_serial_retries_total", "counter", "Serial commands sent again.");
+  x.sample("coverd_serial_retries_total", static_cast<double>(link.retries));
+  x.family("coverd_serial_timeouts_total", "counter", "Serial replies that did not come in time.");
+  x.sample("coverd_serial_timeouts_total", static_cast<double>(link.timeouts));
+  return x.text();
 }
 
 }  // namespace coverd::daemon

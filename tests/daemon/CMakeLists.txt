@@ -1,11 +1,13 @@
 coverd_test(test_daemon_units
   SOURCES test_service_units.cpp test_control_server.cpp test_run_loop.cpp test_camera_feed.cpp
+          test_http_units.cpp
   DEPS coverd_service opencv_core)
 target_include_directories(test_daemon_units PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 
 # coverd daemon, khepera-emu and coverctl as separate processes.
 coverd_test(test_daemon_programs
   SOURCES test_daemon_runs.cpp test_daemon_socket.cpp test_systemd_units.cpp test_demo_camera.cpp
+          test_http.cpp
   DEPS nlohmann_json::nlohmann_json)
 target_include_directories(test_daemon_programs PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_dependencies(test_daemon_programs coverd coverctl khepera-emu)
@@ -23,7 +25,7 @@ target_include_directories(test_jsonrpc_corpus PRIVATE ${PROJECT_SOURCE_DIR}/tes
 
 # Faults and load (issue 6): the daemon killed, its records unwritable, many clients.
 coverd_test(test_daemon_faults
-  SOURCES test_process_faults.cpp test_records_faults.cpp test_load.cpp
+  SOURCES test_process_faults.cpp test_records_faults.cpp test_load.cpp test_http_load.cpp
   DEPS coverd_service)
 target_include_directories(test_daemon_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_dependencies(test_daemon_faults coverd khepera-emu)
@@ -34,3 +36,10 @@ coverd_test(test_daemon_link_faults
   DEPS nlohmann_json::nlohmann_json)
 target_include_directories(test_daemon_link_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_dependencies(test_daemon_link_faults coverd khepera-emu render-test-video)
+
+# The dashboard in headless Chromium (issue 7).
+coverd_test(test_dashboard
+  SOURCES test_dashboard.cpp
+  DEPS coverd_service opencv_core opencv_imgcodecs)
+target_include_directories(test_dashboard PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+add_dependencies(test_dashboard coverd)

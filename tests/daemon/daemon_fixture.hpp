@@ -108,9 +108,11 @@ struct Daemon {
 // derives its fixture from this one and reaches the daemon through daemon_ and socket().
 class SharedReplayDaemon : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
+  static void SetUpTestSuite() { start_daemon(DaemonSetup{}); }
+  // A suite that needs another set-up hides SetUpTestSuite with one that calls this.
+  static void start_daemon(const DaemonSetup& setup) {
     dir_ = new TempDir;
-    daemon_ = new Daemon(write_config(*dir_, DaemonSetup{}), *dir_ / "control.sock");
+    daemon_ = new Daemon(write_config(*dir_, setup), *dir_ / "control.sock");
     ASSERT_TRUE(daemon_->running);
     RpcClient c(daemon_->socket);
     wait_serial_up(c);

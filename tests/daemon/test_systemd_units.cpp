@@ -31,6 +31,12 @@ struct UnitDir {
     fs::copy_file(kUnits / "coverd.socket", path / "coverd.socket",
                   fs::copy_options::overwrite_existing);
   }
+  // With systemd/coverd-http.conf as a drop-in, as the README says to install it.
+  void add_http_drop_in() {
+    fs::create_directories(path / "coverd.service.d");
+    fs::copy_file(kUnits / "coverd-http.conf", path / "coverd.service.d" / "http.conf",
+                  fs::copy_options::overwrite_existing);
+  }
   ~UnitDir() { fs::remove_all(path); }
 };
 
@@ -55,6 +61,28 @@ TEST(SystemdUnits, SecurityExposureIsAtMostTwo) {
   const double score = std::stod(m[1]);
   std::printf("systemd-analyze security --offline=yes: %.1f\n", score);
   EXPECT_LE(score, 2.0);
+}
+
+// http.listen under systemd: the drop-in opens loopback TCP and nothing more.
+TEST(SystemdUnits, TheHttpDropInVerifiesAndStaysAtMostTwo) {
+  if (::access(kAnalyze.c_str(), X_OK) != 0) GTEST_SKIP() << "systemd-analyze is absent";
+  UnitDir dir;
+  dir.add_http_drop_in();
+  const auto v = run({kAnalyze, "verify", (dir.path / "coverd.service").string(),
+                      (dir.path / "coverd.socket").string()});
+  EXPECT_EQ(v.code, 0) << v.err;
+  EXPECT_EQ(v.err.find("coverd"), std::string::npos) << v.err;
+  const auto r = run({kAnalyze, "security", "--offline=yes", "--no-pager",
+                      (dir.path / "coverd.service").string()});
+  std::smatch m;
+  ASSERT_TRUE(
+      std::regex_search(r.out, m, std::regex("Overall exposure level for [^:]+: ([0-9.]+)")))
+      << r.out << r.err;
+  std::printf("systemd-analyze security --offline=yes with the http drop-in: %s\n",
+              m[1].str().c_str());
+  EXPECT_LE(std::stod(m[1]), 2.0);
+  // The drop-in is read: the network it opens shows up as exposed (a cross, not a tick).
+  EXPECT_NE(r.out.find("\u2717 PrivateNetwork="), std::string::npos) << r.out;
 }
 
 TEST(SystemdUnits, SysusersEntryIsValid) {
