@@ -311,6 +311,7 @@ void Service::on_run_end(const RunEnd& end) {
   last.d_a_m = end.d_a_m;
   last.pose = end.pose;
   json m = metrics_params(last, state);
+  m["run"] = run.id;  // run_ still holds the run, but its id has moved out
   publish(Topic::metrics, "metrics", m);
   m["seq"] = seq_;
   last_metrics_ = m;

@@ -344,6 +344,8 @@ TEST_F(Http, EventsStartWithStatusThenCarryTheSocketsEvents) {
     }
     if (e->event == "metrics") {
       EXPECT_TRUE(started) << "metrics before the run's started event";
+      EXPECT_TRUE(data["run"].is_string() && !data["run"].get<std::string>().empty())
+          << e->data;  // the last one, with the final state, too
       ++metrics;
       if (data["C"].is_number()) {
         EXPECT_GE(data["C"].get<double>(), last_c);
