@@ -2,6 +2,7 @@
 // exit codes, the client cap, sd_notify and socket activation.
 
 #include <gtest/gtest.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 
@@ -20,7 +21,7 @@ TEST_F(DaemonSocket, SaysHelloOnConnect) {
   const auto hello = c.next();
   ASSERT_TRUE(hello);
   EXPECT_EQ(*hello, json::parse(R"({"jsonrpc":"2.0","method":"hello","params":{"daemon":"coverd",
-      "version":")" COVERD_VERSION R"(","proto":{"major":1,"minor":0}}})"));
+      "version":")" COVERD_VERSION R"(","proto":{"major":1,"minor":1}}})"));
 }
 
 TEST_F(DaemonSocket, StatusNamesTheStateAndTheLinks) {
@@ -138,12 +139,26 @@ TEST_F(DaemonSocket, CoverctlExitCodes) {
   r = run({kCoverctl, "--socket", *dir_ / "nothing.sock", "status"});
   EXPECT_EQ(r.code, 3);
   EXPECT_NE(r.err.find("not running"), std::string::npos) << r.err;
+  // tail first: the lockstep run may end before a tail started after it would subscribe, and
+  // tail then waits for the next run. It says so on stderr once it has subscribed.
+  Child tail = spawn({kCoverctl, "--socket", s, "tail", "--json"});
+  std::string waiting;
+  for (int i = 0; i < 200 && waiting.find("waiting for one") == std::string::npos; ++i) {
+    pollfd p{tail.err_fd, POLLIN, 0};
+    char buf[256];
+    if (::poll(&p, 1, 50) > 0) {
+      const ssize_t n = ::read(tail.err_fd, buf, sizeof buf);
+      if (n <= 0) break;
+      waiting.append(buf, static_cast<std::size_t>(n));
+    }
+  }
+  EXPECT_NE(waiting.find("no run is active; waiting for one"), std::string::npos) << waiting;
   r = run({kCoverctl, "--socket", s, "start", "--name", "by coverctl"});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("started run"), std::string::npos);
-  r = run({kCoverctl, "--socket", s, "tail", "--json"});  // the lockstep run ends by itself
-  EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("\"finished\""), std::string::npos) << r.out;
+  std::string tail_out;
+  EXPECT_EQ(tail.finish(0, &tail_out), 0);  // the run ends by itself
+  EXPECT_NE(tail_out.find("\"finished\""), std::string::npos) << tail_out;
   r = run({kCoverctl, "--socket", s, "runs"});
   EXPECT_EQ(r.code, 0);
   EXPECT_NE(r.out.find("by coverctl"), std::string::npos) << r.out;

@@ -241,7 +241,8 @@ TEST(Load, ClientsThatNeverReadTheirAnswersAreDroppedAndTheOthersKeepReceiving) 
   json status;
   while (Clock::now() - t0 < std::chrono::seconds(20)) {
     status = control.call("status")["result"];
-    if (status["clients"] == 1 + kReaders) break;
+    // Both: right after the connects the daemon may not have accepted the stuck clients yet.
+    if (status["clients"] == 1 + kReaders && status["disconnected"] == kStuck) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   const double dropped_after_s = std::chrono::duration<double>(Clock::now() - t0).count();
