@@ -14,7 +14,8 @@ namespace coverd::daemon::rpc {
 inline constexpr std::size_t kMaxLineBytes = 64 * 1024;  // the newline not counted
 inline constexpr int kMaxDepth = 32;                     // nesting of arrays and objects
 inline constexpr int kProtoMajor = 1;
-inline constexpr int kProtoMinor = 0;
+// Minor 1: the error event, the graph and dashboard methods, status keys arena, robot, map, http.
+inline constexpr int kProtoMinor = 1;
 
 // The JSON-RPC codes of PRODUCT.md.
 enum class Code : int {
