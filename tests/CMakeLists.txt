@@ -1,19 +1,27 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# coverd_test(NAME [SINGLE_THREADED] SOURCES ... DEPS ...): one GoogleTest binary; every case its
-# own CTest test. Its files compile as one unity batch (cmake/coverd.cmake), so their file-local
-# names must differ. SINGLE_THREADED: neither the binary nor any program it starts runs code of
-# ours on a second thread, so TSan has nothing to check there: a TSan tree leaves it unbuilt.
+# coverd_test(NAME [SINGLE_THREADED] [UNSANITIZED] SOURCES ... DEPS ...): one GoogleTest binary;
+# every case its own CTest test. Its files compile as one unity batch (cmake/coverd.cmake), so
+# their file-local names must differ. SINGLE_THREADED: neither the binary nor any program it
+# starts runs code of ours on a second thread, so TSan has nothing to check there: a TSan tree
+# leaves it unbuilt. UNSANITIZED: its cases are all left out of the sanitizer runs (./dev names
+# them and why), so no sanitizer tree builds it.
 function(coverd_test name)
-  cmake_parse_arguments(ARG "SINGLE_THREADED" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "SINGLE_THREADED;UNSANITIZED" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main GTest::gmock
                                         coverd_options)
   target_compile_definitions(${name} PRIVATE COVERD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              COVERD_BINARY_DIR="${PROJECT_BINARY_DIR}")
   coverd_unity(${name} ALWAYS)
-  if(ARG_SINGLE_THREADED AND COVERD_SANITIZE STREQUAL "thread")
+  # The test code itself at -Og in the normal tree: a third less compile time than -O2 (CI's 25
+  # minutes), and what it tests, the libraries and programs, stays at the shipped -O2.
+  if(NOT COVERD_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${name} PRIVATE -Og)
+  endif()
+  if((ARG_SINGLE_THREADED AND COVERD_SANITIZE STREQUAL "thread") OR
+     (ARG_UNSANITIZED AND COVERD_SANITIZE))
     set_target_properties(${name} PROPERTIES EXCLUDE_FROM_ALL ON)
     return()
   endif()

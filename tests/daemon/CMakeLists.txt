@@ -25,7 +25,7 @@ target_include_directories(test_jsonrpc_corpus PRIVATE ${PROJECT_SOURCE_DIR}/tes
 
 # Faults and load (issue 6): the daemon killed, its records unwritable, many clients.
 coverd_test(test_daemon_faults
-  SOURCES test_process_faults.cpp test_records_faults.cpp test_load.cpp test_http_load.cpp
+  SOURCES test_process_faults.cpp test_records_faults.cpp test_load.cpp
   DEPS coverd_service)
 target_include_directories(test_daemon_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_dependencies(test_daemon_faults coverd khepera-emu)
@@ -37,9 +37,9 @@ coverd_test(test_daemon_link_faults
 target_include_directories(test_daemon_link_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_dependencies(test_daemon_link_faults coverd khepera-emu render-test-video)
 
-# The dashboard in headless Chromium (issue 7).
-coverd_test(test_dashboard
-  SOURCES test_dashboard.cpp
+# The dashboard in headless Chromium (issue 7), and what HTTP clients cost the control loop.
+coverd_test(test_dashboard UNSANITIZED
+  SOURCES test_dashboard.cpp test_http_load.cpp
   DEPS coverd_service opencv_core opencv_imgcodecs)
 target_include_directories(test_dashboard PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-add_dependencies(test_dashboard coverd)
+add_dependencies(test_dashboard coverd coverctl)

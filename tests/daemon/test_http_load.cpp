@@ -14,10 +14,8 @@
 
 #include "daemon/daemon_fixture.hpp"
 #include "daemon/http_client.hpp"
-#include "support/sanitizers.hpp"
 
-// Its own namespace: test binaries are unity builds, and test_load.cpp has a Window too.
-namespace coverd::testing::http_load {
+namespace coverd::testing {
 namespace {
 
 using nlohmann::json;
@@ -155,4 +153,4 @@ TEST(HttpLoad, FourOpenPagesAndScrapesCostTheControlLoopNothingMeasurable) {
 }
 
 }  // namespace
-}  // namespace coverd::testing::http_load
+}  // namespace coverd::testing

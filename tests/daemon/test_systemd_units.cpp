@@ -40,25 +40,35 @@ struct UnitDir {
   ~UnitDir() { fs::remove_all(path); }
 };
 
-TEST(SystemdUnits, VerifyCleanly) {
-  if (::access(kAnalyze.c_str(), X_OK) != 0) GTEST_SKIP() << "systemd-analyze is absent";
-  UnitDir dir;
+// systemd-analyze security's overall exposure of the folder's coverd.service, and its report.
+std::pair<double, std::string> exposure(const UnitDir& dir) {
+  const auto r = run({kAnalyze, "security", "--offline=yes", "--no-pager",
+                      (dir.path / "coverd.service").string()});
+  std::smatch m;
+  if (!std::regex_search(r.out, m, std::regex("Overall exposure level for [^:]+: ([0-9.]+)"))) {
+    ADD_FAILURE() << r.out << r.err;
+    return {99.0, r.out};
+  }
+  return {std::stod(m[1]), r.out};
+}
+
+// systemd-analyze verify of the folder's two units: passes, with no warning about them.
+void expect_verified(const UnitDir& dir) {
   const auto r = run({kAnalyze, "verify", (dir.path / "coverd.service").string(),
                       (dir.path / "coverd.socket").string()});
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.err.find("coverd"), std::string::npos) << r.err;  // no warning about our units
+  EXPECT_EQ(r.err.find("coverd"), std::string::npos) << r.err;
+}
+
+TEST(SystemdUnits, VerifyCleanly) {
+  if (::access(kAnalyze.c_str(), X_OK) != 0) GTEST_SKIP() << "systemd-analyze is absent";
+  expect_verified(UnitDir());
 }
 
 TEST(SystemdUnits, SecurityExposureIsAtMostTwo) {
   if (::access(kAnalyze.c_str(), X_OK) != 0) GTEST_SKIP() << "systemd-analyze is absent";
   UnitDir dir;
-  const auto r = run({kAnalyze, "security", "--offline=yes", "--no-pager",
-                      (dir.path / "coverd.service").string()});
-  std::smatch m;
-  ASSERT_TRUE(
-      std::regex_search(r.out, m, std::regex("Overall exposure level for [^:]+: ([0-9.]+)")))
-      << r.out << r.err;
-  const double score = std::stod(m[1]);
+  const double score = exposure(dir).first;
   std::printf("systemd-analyze security --offline=yes: %.1f\n", score);
   EXPECT_LE(score, 2.0);
 }
@@ -68,21 +78,12 @@ TEST(SystemdUnits, TheHttpDropInVerifiesAndStaysAtMostTwo) {
   if (::access(kAnalyze.c_str(), X_OK) != 0) GTEST_SKIP() << "systemd-analyze is absent";
   UnitDir dir;
   dir.add_http_drop_in();
-  const auto v = run({kAnalyze, "verify", (dir.path / "coverd.service").string(),
-                      (dir.path / "coverd.socket").string()});
-  EXPECT_EQ(v.code, 0) << v.err;
-  EXPECT_EQ(v.err.find("coverd"), std::string::npos) << v.err;
-  const auto r = run({kAnalyze, "security", "--offline=yes", "--no-pager",
-                      (dir.path / "coverd.service").string()});
-  std::smatch m;
-  ASSERT_TRUE(
-      std::regex_search(r.out, m, std::regex("Overall exposure level for [^:]+: ([0-9.]+)")))
-      << r.out << r.err;
-  std::printf("systemd-analyze security --offline=yes with the http drop-in: %s\n",
-              m[1].str().c_str());
-  EXPECT_LE(std::stod(m[1]), 2.0);
+  expect_verified(dir);
+  const auto [score, report] = exposure(dir);
+  std::printf("systemd-analyze security --offline=yes with the http drop-in: %.1f\n", score);
+  EXPECT_LE(score, 2.0);
   // The drop-in is read: the network it opens shows up as exposed (a cross, not a tick).
-  EXPECT_NE(r.out.find("\u2717 PrivateNetwork="), std::string::npos) << r.out;
+  EXPECT_NE(report.find("\u2717 PrivateNetwork="), std::string::npos) << report;
 }
 
 TEST(SystemdUnits, SysusersEntryIsValid) {
