@@ -144,12 +144,12 @@ class EventStream : public std::enable_shared_from_this<EventStream> {
   }
 
   void send(std::shared_ptr<const std::string> frame, bool droppable) {
-    if (closed_) return;
+    if (closed_ || closing_) return;
     const auto pushed = queue_.push(std::move(frame), droppable, writing_);
     if (pushed == OutboundQueue::Push::overflow) {
       if (server_) ++server_->stats_.disconnected;
       asio::post(socket_.get_executor(), [self = shared_from_this()] { self->close(); });
-      closed_pending_ = true;
+      closing_ = true;  // counted once; the close runs outside the publisher's loop
       return;
     }
     if (pushed == OutboundQueue::Push::dropped_one && server_) ++server_->stats_.dropped;
@@ -171,7 +171,7 @@ class EventStream : public std::enable_shared_from_this<EventStream> {
 
  private:
   void write_next() {
-    if (queue_.empty() || closed_ || closed_pending_) {
+    if (queue_.empty() || closed_ || closing_) {
       writing_ = false;
       return;
     }
@@ -216,7 +216,7 @@ class EventStream : public std::enable_shared_from_this<EventStream> {
   OutboundQueue queue_;
   std::array<char, 512> sink_{};
   bool writing_ = false;
-  bool closed_pending_ = false;
+  bool closing_ = false;
   bool closed_ = false;
 };
 
