@@ -15,10 +15,14 @@ function(coverd_test name)
   target_compile_definitions(${name} PRIVATE COVERD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              COVERD_BINARY_DIR="${PROJECT_BINARY_DIR}")
   coverd_unity(${name} ALWAYS)
-  # The test code itself at -Og in the normal tree: a third less compile time than -O2 (CI's 25
-  # minutes), and what it tests, the libraries and programs, stays at the shipped -O2.
-  if(NOT COVERD_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-    target_compile_options(${name} PRIVATE -Og)
+  # The test code itself is built for compile time (CI's 25 minutes), while what it tests, the
+  # libraries and programs, keeps its tree's flags (-O2 -g shipped, -O1 -g1 sanitized). Measured
+  # on the largest test batch: GCC -Og -g0 takes 19 s of CPU against 28 s at -O2 -g; clang with
+  # ASan+UBSan at -O0 -g1 14 s against 38 s at -O1 (the code under test is instrumented alike).
+  if(COVERD_SANITIZE)
+    target_compile_options(${name} PRIVATE -O0)
+  elseif(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${name} PRIVATE -Og -g0)
   endif()
   if((ARG_SINGLE_THREADED AND COVERD_SANITIZE STREQUAL "thread") OR
      (ARG_UNSANITIZED AND COVERD_SANITIZE))
