@@ -153,10 +153,13 @@ TEST_F(StuckServerTest, ASubscriberThatNeverReadsIsDroppedOnceItsQueueStaysFull)
   RpcClient slow(path_);
   slow.call("subscribe", {{"topics", {"metrics"}}});
   const std::string padding(2000, 'x');
+  // The events are made before they are handed over, so that a burst takes the server's time
+  // only: a burst longer than stuck_after would find the slow client's queue stuck too.
   const auto burst = [&](int from) {
+    std::vector<json> events;
+    for (int i = from; i < from + 500; ++i) events.push_back({{"seq", i}, {"pad", padding}});
     on_io([&] {
-      for (int i = from; i < from + 500; ++i)
-        server_->publish(Topic::metrics, "metrics", {{"seq", i}, {"pad", padding}});
+      for (const auto& e : events) server_->publish(Topic::metrics, "metrics", e);
       return 0;
     });
   };

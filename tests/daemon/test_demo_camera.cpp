@@ -39,9 +39,10 @@ TEST(Demo, RunsToTheEndOnASmallWorldAndWritesItsRecord) {
   const json summary = read_json((runs[0] / "summary.json").string());
   EXPECT_EQ(summary["state"], "finished") << summary.dump();
   ASSERT_TRUE(summary["C"].is_number()) << summary.dump();
-  // Under TSan the rendered camera drops the frames it cannot keep up with (as in DaemonCamera
-  // below), and how many depends on the machine's load: 78 % was seen there.
-  EXPECT_GT(summary["C"].get<double>(), kThreadSanitized ? 50.0 : 85.0);
+  // Under a sanitizer the rendered camera drops the frames it cannot keep up with (as in
+  // DaemonCamera below), and how many depends on the machine's load: 78 % was seen under TSan,
+  // 82 % under ASan. What C measures is checked in the normal tree.
+  EXPECT_GT(summary["C"].get<double>(), kSanitized ? 50.0 : 85.0);
   EXPECT_LE(summary["C"].get<double>(), 100.0);
   ASSERT_TRUE(summary["E"].is_number());
   EXPECT_GT(summary["E"].get<double>(), 0.5);

@@ -19,6 +19,7 @@
 
 #include "config/world.hpp"
 #include "daemon/sim_run.hpp"
+#include "support/sanitizers.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -262,7 +263,11 @@ TEST_P(LayoutRun, TerminatesCoversAndDoesNotCollide) {
   EXPECT_LT(s.sim_s, o.budget_s);
   EXPECT_GE(s.c_reachable_true, c.min_c_reachable);
   EXPECT_LE(s.collisions, 20);
-  EXPECT_LT(s.wall_s, 5.0);
+  // A sanity bound on speed (the paper tray's target is 1 s, coverd sim prints it), not kept
+  // under a sanitizer: there the run's wall time is the instrumentation's and the machine's.
+  if (!testing::kSanitized) {
+    EXPECT_LT(s.wall_s, 5.0);
+  }
 }
 
 // Measured with the planner of the noise-weighted heading fixes (seed 1): C_reachable %, E,
