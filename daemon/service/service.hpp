@@ -107,6 +107,8 @@ class Service final : public RequestHandler {
   void method_graph(const Responder& respond);
   void method_dashboard(const PeerCredentials& peer, const Responder& respond);
   void start_http();
+  // status's "http": the page's address and the listener's clients (null when off).
+  nlohmann::json http_json() const;
   // GET /metrics: the Prometheus text.
   std::string metrics_text() const;
 

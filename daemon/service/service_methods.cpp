@@ -83,12 +83,17 @@ void Service::method_status(const Responder& respond) {
             {"robot", {{"diameter_m", options_.config.robot.diameter_m}}},
             // The deskewed map's pixels: the top of the map PNG, above its caption strip.
             {"map", {{"size_px", options_.config.camera.map_size}}},
-            {"http", http_ ? json({{"url", http_->url()},
-                                   {"clients", http_->stats().clients},
-                                   {"streams", http_->stats().streams},
-                                   {"dropped", http_->stats().dropped}})
-                           : json()}};
+            {"http", http_json()}};
   respond.result(r);
+}
+
+json Service::http_json() const {
+  if (!http_) return nullptr;
+  const auto stats = http_->stats();
+  return {{"url", http_->url()},
+          {"clients", stats.clients},
+          {"streams", stats.streams},
+          {"dropped", stats.dropped}};
 }
 
 void Service::method_start(const PeerCredentials& peer, const rpc::Request& request,

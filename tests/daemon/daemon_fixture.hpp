@@ -102,6 +102,22 @@ struct Daemon {
     running = false;
     return child.finish(sig, nullptr, err);
   }
+  // SIGTERM, as systemd stops the service: when it was sent, the exit code, the error output
+  // and how long the exit took.
+  struct Terminated {
+    std::chrono::steady_clock::time_point at;
+    int code = -1;
+    std::string err;
+    double exit_ms = 0.0;
+  };
+  Terminated terminate() {
+    Terminated t;
+    t.at = std::chrono::steady_clock::now();
+    t.code = stop(SIGTERM, &t.err);
+    t.exit_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t.at).count();
+    return t;
+  }
 };
 
 // One daemon (replay mode, lockstep, the serial link up) shared by a suite's cases: a suite

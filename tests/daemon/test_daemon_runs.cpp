@@ -139,10 +139,9 @@ TEST(DaemonRun, SigtermMidRunStopsTheRobotAndWritesTheSummary) {
   ASSERT_EQ(error_code(started), 0) << started.dump();
   const std::string run = started["result"]["run"];
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const auto t0 = Clock::now();
-  std::string err;
-  EXPECT_EQ(daemon.stop(SIGTERM, &err), 0) << err;
-  const double exit_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  const auto stopped = daemon.terminate();
+  EXPECT_EQ(stopped.code, 0) << stopped.err;
+  const double exit_ms = stopped.exit_ms;
   EXPECT_LT(exit_ms, 2000.0);
   const json summary = read_json(dir / "runs/" + run + "/summary.json");
   EXPECT_EQ(summary["state"], "stopped");

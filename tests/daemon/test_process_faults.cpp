@@ -46,10 +46,7 @@ TEST(ProcessFaults, SigtermMidRunStopsTheRobotWritesTheSummaryAndExitsZeroWithin
   const std::string run = started["result"]["run"];
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // into the first strip
 
-  const auto t_term = Clock::now();
-  std::string err;
-  const int code = daemon.stop(SIGTERM, &err);
-  const double exit_ms = ms_since(t_term);
+  const auto [t_term, code, err, exit_ms] = daemon.terminate();
   EXPECT_EQ(code, 0) << err;
   EXPECT_LT(exit_ms, 2000.0);
 
@@ -93,10 +90,7 @@ TEST(ProcessFaults, SigtermWithTheRobotUnpluggedStillExitsZeroWithin2s) {
   emu.child.pid = -1;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
 
-  const auto t_term = Clock::now();
-  std::string err;
-  const int code = daemon.stop(SIGTERM, &err);
-  const double exit_ms = ms_since(t_term);
+  const auto [t_term, code, err, exit_ms] = daemon.terminate();
   EXPECT_EQ(code, 0) << err;
   EXPECT_LT(exit_ms, 2000.0);
   const json summary = read_json(dir / "runs/" + run + "/summary.json");
