@@ -88,7 +88,7 @@ TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWit
 
   // While down: C frozen at its last value and marked stale; the run went on (D_a grew).
   std::optional<double> frozen_c;
-  double d_a_first = -1, d_a_last = -1;
+  double d_a_down = -1, t_first = -1, t_last = -1;
   int stale = 0, fresh_after = 0;
   for (const auto& e : events) {
     if (e.method != "metrics" || e.params["state"] != "running") continue;
@@ -98,8 +98,11 @@ TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWit
       ASSERT_TRUE(p["C"].is_number()) << p.dump();
       if (!frozen_c) frozen_c = p["C"].get<double>();
       EXPECT_EQ(p["C"].get<double>(), *frozen_c);
-      if (d_a_first < 0) d_a_first = p["D_a"];
-      d_a_last = p["D_a"];
+      if (t_first < 0) {
+        t_first = p["t_s"];
+        d_a_down = p["D_a"];
+      }
+      t_last = p["t_s"];
       ++stale;
     }
     if (e.at_s < *down_at - 0.1) {
@@ -108,13 +111,17 @@ TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWit
     if (e.at_s > *up_at + 0.1 && p["C_stale"] == false) ++fresh_after;
   }
   EXPECT_GE(stale, 5) << "metrics while the camera was down";
-  EXPECT_GT(d_a_last, d_a_first + 0.01) << "the run went on from odometry";
+  // The loop kept running while the camera was down, and the robot drove on after it went down.
+  // (D_a within the stale window alone is not a measure: the robot may spend it turning in
+  // place, which adds no distance, when a loaded machine shifts the video's end.)
+  EXPECT_GT(t_last, t_first) << "run time stood still while the camera was down";
   EXPECT_GE(fresh_after, 1) << "C fresh again once the camera was back";
   const double retry_s = *up_at - *recreated_at;
   EXPECT_LT(retry_s, 2.0);  // camera.retry_ms is 200 ms; margin for a loaded machine
   const json summary = read_json(dir / ("runs/" + run_id + "/summary.json"));
   EXPECT_EQ(summary["state"], "finished");
   EXPECT_TRUE(summary["C"].is_number());
+  EXPECT_GT(summary["D_a"].get<double>(), d_a_down + 0.01) << "the run went on from odometry";
   std::printf(
       "camera: video ended (down) at %.2f s, C frozen at %.2f%% over %d stale metrics, file back "
       "at %.2f s, camera up %.0f ms later, final C %.2f%%\n",
