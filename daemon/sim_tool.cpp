@@ -60,6 +60,7 @@ nlohmann::json to_json(const SimSummary& s) {
            {{"stalls", s.planner.stalls},
             {"heading_fixes", s.planner.heading_fixes},
             {"curvature_rad_per_m", s.planner.curvature},
+            {"turn_scale", s.planner.turn_scale},
             {"ir_noise", s.planner.ir_noise},
             {"spacing_m", s.planner.spacing_m}}}};
 }

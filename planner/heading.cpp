@@ -4,8 +4,10 @@
 //   - a wall beside, along a straight move: the side sensor's distance against travel (a long
 //     baseline, so a precise angle);
 //   - a wall ahead, while approaching it: the two front sensors' distance difference;
-// and one estimate learnt from them: the curvature that unequal wheels give a path the
-// encoders call straight (rad per metre), added back to the heading as the robot moves.
+//   - the end wall behind, as a strip leaves it after a U-turn: the two rear sensors;
+// and, learnt from them in the same Kalman filter as the heading, the wheels' two systematic
+// errors: the curvature that unequal wheels give a path the encoders call straight (rad per
+// metre) and the scale of every turn in place, both added back to the heading as it moves.
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -89,8 +91,11 @@ void Planner::sample_headings(double axis) {
     const double phi = std::atan(diff / lateral);
     if (std::abs(diff) < 0.005 && std::abs(phi) < 0.2)
       add_angle_sample(rear_fit_.fit, phi, lateral, 6, 7, belief);
-  } else if (rear_fit_.open && rear_fit_.fit.n > 0) {
-    finish_rear_fit();  // the wall behind is out of the steep part of the curve: done
+  } else if (rear_fit_.open && rear_fit_.fit.n > 0 &&
+             (r6 < p_.heading_min_reading || r7 < p_.heading_min_reading)) {
+    // The wall behind fell out of the steep part of the curve: done. (Readings above the band,
+    // as the turn onto the strip settles beside the wall, are skipped, not an end.)
+    finish_rear_fit();
   }
 }
 
@@ -161,29 +166,36 @@ void Planner::finish_front_fit(double strip_length) {
   front_fit_ = {};
 }
 
+void Planner::predict_heading(double ds, double dth) {
+  // heading += dth (1 + turn scale) + curvature ds: the wheels' errors feed the heading's
+  // uncertainty as the robot drives and turns, plus the random walk of the wheels.
+  auto& p = heading_cov_;
+  const double p01 = p[1] + ds * p[3] + dth * p[4];
+  const double p02 = p[2] + ds * p[4] + dth * p[5];
+  p[0] += ds * (p[1] + p01) + dth * (p[2] + p02) + p_.heading_walk_rad2_per_m * std::abs(ds) +
+          p_.heading_turn_rad2_per_rad * std::abs(dth);
+  p[1] = p01;
+  p[2] = p02;
+}
+
 void Planner::apply_heading_fix(double error, double variance) {
-  // error: true minus believed heading, measured with the given variance. The share put right
-  // now weighs that against how uncertain the heading had become; the part of the error that
-  // grew along the way since the last fix teaches the curvature.
+  // error: true minus believed heading, measured with the given variance. A Kalman update of
+  // the heading and, through their covariance with it, of the curvature and the turn scale: a
+  // strip's length teaches the curvature, a U-turn the turn scale.
+  auto& p = heading_cov_;
   // An error far beyond what both variances allow: the heading is worse than believed (a
   // slip, a bump); believe the heading that uncertain.
-  if (error * error > 9.0 * (heading_var_ + variance)) heading_var_ = error * error;
-  const double gain = std::min(p_.max_heading_gain, heading_var_ / (heading_var_ + variance));
-  th_ = wrap(th_ + gain * error);
-  heading_var_ *= 1.0 - gain;
-  const double travelled = odo_distance_ - fix_distance_;
-  // error = (true - learnt curvature) x travelled + noise: a gain that grows with the
-  // baseline, so short fits teach a little and a strip's length a lot, and with the fit's
-  // precision; no step above 0.03.
-  if (travelled > 0.0) {
-    const double l0 = 0.1;
-    const double trust = gain / p_.max_heading_gain;
-    const double step = std::clamp(
-        trust * p_.curvature_gain * error * travelled / (travelled * travelled + l0 * l0), -0.03,
-        0.03);
-    curvature_ = std::clamp(curvature_ + step, -p_.max_curvature, p_.max_curvature);
-  }
-  fix_distance_ = odo_distance_;
+  if (error * error > 9.0 * (p[0] + variance)) p[0] = error * error;
+  // Never more than max_heading_gain of the error at once: the measurement is then taken as
+  // that much noisier.
+  const double r = std::max(variance, p[0] * (1.0 - p_.max_heading_gain) / p_.max_heading_gain);
+  const double s = p[0] + r;
+  const double k0 = p[0] / s, k1 = p[1] / s, k2 = p[2] / s;
+  th_ = wrap(th_ + k0 * error);
+  curvature_ = std::clamp(curvature_ + k1 * error, -p_.max_curvature, p_.max_curvature);
+  turn_scale_ = std::clamp(turn_scale_ + k2 * error, -p_.max_turn_scale, p_.max_turn_scale);
+  const double p0 = p[0], p1 = p[1], p2 = p[2];
+  p = {p0 - k0 * p0, p1 - k0 * p1, p2 - k0 * p2, p[3] - k1 * p1, p[4] - k1 * p2, p[5] - k2 * p2};
   ++heading_fixes_;
 }
 

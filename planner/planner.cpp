@@ -25,6 +25,9 @@ Planner::Planner(const PlannerParams& params) : p_(params) {
   cover_r_ = p_.radius_m - p_.cover_margin_m;
   max_spacing_ = 2.0 * cover_r_ - p_.overlap_m;
   spacing_ = max_spacing_;
+  heading_cov_ = {1e-4, 0.0,
+                  0.0,  p_.curvature_prior_rad_per_m * p_.curvature_prior_rad_per_m,
+                  0.0,  p_.turn_scale_prior * p_.turn_scale_prior};
 }
 
 void Planner::track_pose(const Readings& in) {
@@ -35,14 +38,13 @@ void Planner::track_pose(const Readings& in) {
   const double dth = wrap(in.theta_rad - prev_odo_th_);
   const double ds = dx * std::cos(prev_odo_th_ + dth / 2) + dy * std::sin(prev_odo_th_ + dth / 2);
   // The learnt curvature: unequal wheels turn a path the encoders call straight.
-  const double dth_true = dth + curvature_ * ds;
+  const double dth_true = dth * (1.0 + turn_scale_) + curvature_ * ds;
   const double mid = th_ + dth_true / 2;
   x_ += ds * std::cos(mid);
   y_ += ds * std::sin(mid);
   th_ = wrap(th_ + dth_true);
   odo_distance_ += std::abs(ds);
-  heading_var_ +=
-      p_.heading_walk_rad2_per_m * std::abs(ds) + p_.heading_turn_rad2_per_rad * std::abs(dth);
+  predict_heading(ds, dth);
   prev_odo_x_ = in.x_m;
   prev_odo_y_ = in.y_m;
   prev_odo_th_ = in.theta_rad;

@@ -59,15 +59,20 @@ struct PlannerParams {
   double heading_steady_rad = 0.02;    // a side fit needs the heading this steady
   double heading_residual_m = 0.0008;  // rms off the fitted line: more is no straight wall
   // The heading's uncertainty grows as the robot drives and turns (encoder noise and wheel
-  // slip) and each wall fit shrinks it by its own precision (a Kalman filter on the heading).
+  // slip) and each wall fit shrinks it by its own precision (a Kalman filter, heading.cpp).
   double heading_walk_rad2_per_m = 2e-4;    // variance added per metre driven
-  double heading_turn_rad2_per_rad = 4e-5;  // ... per radian turned (wheel size errors)
+  double heading_turn_rad2_per_rad = 1e-5;  // ... per radian turned
   double max_heading_gain = 0.8;            // a fit never corrects more than this share
   double ir_noise_floor = 0.003;            // relative noise assumed of the quietest readings
-  double curvature_gain = 0.4;
-  double drift_overlap = 0.5;  // extra strip overlap per metre of estimated drift
+  // The wheels' two systematic errors, learnt from the heading fixes in the heading's Kalman
+  // filter: the curvature of a path the encoders call straight (unequal wheel sizes) and the
+  // scale of turns in place (mean wheel size and wheel base; Borenstein's type B and A errors).
+  double curvature_prior_rad_per_m = 0.15;  // sigma before any fix
+  double turn_scale_prior = 0.005;          // sigma before any fix
+  double drift_overlap = 0.5;               // extra strip overlap per metre of estimated drift
   double max_extra_overlap_m = 0.012;
   double max_curvature = 0.5;          // rad/m: wheels differing by 2.6 % at most
+  double max_turn_scale = 0.05;        // turns 5 % off at most
   double shift_check_slack_m = 0.003;  // a shift stops short of obstacle cells within r - this
   double stall_backoff_m = 0.004;      // reverse this far out of a stall before the next move
   double stall_travel_m = 0.004;       // odometry travel over which a stall is judged
@@ -129,10 +134,11 @@ struct Snapshot {
   std::vector<GraphEdge> edges;
   std::vector<Subregion> subregions;
   double covered_m2 = 0.0, obstacle_m2 = 0.0;  // from the planner's own map
-  int stalls = 0;          // moves ended because the wheels slipped against something
-  int heading_fixes = 0;   // heading corrections against walls
-  double curvature = 0.0;  // learnt, rad per metre driven
-  double ir_noise = 0.0;   // measured relative IR noise (sigma); the reference until measured
+  int stalls = 0;           // moves ended because the wheels slipped against something
+  int heading_fixes = 0;    // heading corrections against walls
+  double curvature = 0.0;   // learnt, rad per metre driven
+  double turn_scale = 0.0;  // learnt: turns in place are 1 + this times what odometry says
+  double ir_noise = 0.0;    // measured relative IR noise (sigma); the reference until measured
 };
 
 class Planner {
@@ -175,6 +181,7 @@ class Planner {
   void finish_side_fit(std::size_t k);
   void finish_front_fit(double strip_length);
   void finish_rear_fit();
+  void predict_heading(double ds, double dth);  // the filter's covariance, one odometry step
   void apply_heading_fix(double error, double variance);
   double ir_sigma(int sensor) const;  // sigma (m) of ir_distance() at the current reading
   bool stalled();                     // the wheels slip against something: the move must end
@@ -273,10 +280,12 @@ class Planner {
   };
   std::array<std::optional<PendingFix>, 2> pending_side_{};  // a side fit awaiting the next
   std::array<int, 2> run_fits_{};
-  double curvature_ = 0.0;     // rad per metre driven, learnt
-  double heading_var_ = 1e-4;  // rad^2, of the corrected heading
-  double drift_m_ = 0.0;       // typical sideways drift of a strip, from the fits at its end
-  double fix_distance_ = 0.0;
+  // The heading and the wheels' two systematic errors, one Kalman filter (heading.cpp):
+  double curvature_ = 0.0;   // rad per metre driven, learnt
+  double turn_scale_ = 0.0;  // turns in place are 1 + this times what odometry says, learnt
+  // Covariance of (heading, curvature, turn scale), upper triangle: 00 01 02 11 12 22.
+  std::array<double, 6> heading_cov_{};
+  double drift_m_ = 0.0;  // typical sideways drift of a strip, from the fits at its end
   int heading_fixes_ = 0;
   struct FailedShift {
     double x, y;

@@ -20,6 +20,7 @@ Snapshot Planner::snapshot() const {
   s.stalls = stalls_;
   s.heading_fixes = heading_fixes_;
   s.curvature = curvature_;
+  s.turn_scale = turn_scale_;
   s.ir_noise = ir_noise_ >= 0.0 ? ir_noise_ : p_.gap_noise_ref;
   if (map_) {
     const double cell2 = map_->cell() * map_->cell();
