@@ -89,7 +89,10 @@ WheelSpeeds Planner::step(const Readings& in) {
   if (finished.kind == Kind::Strip || finished.kind == Kind::Shift) {
     if (outcome == Outcome::Blocked)
       finish_front_fit(finished.kind == Kind::Strip ? std::abs(x_ - finished.tx) : 0.0);
-    for (std::size_t k = 0; k < 2; ++k) finish_side_fit(k);
+    for (std::size_t k = 0; k < 2; ++k) {
+      finish_side_fit(k);
+      finish_hug_fit(k);
+    }
     reset_heading_fits();
     rear_fit_.open = finished.kind == Kind::Shift;  // the next strip leaves the wall behind
   }

@@ -55,6 +55,11 @@ struct PlannerParams {
   // Heading from walls: readings in this band are used (the curve is steep there).
   int heading_min_reading = 150;
   int heading_max_reading = 980;
+  // A wall hugged beside: a side reading above hug_reading (with at most two in a row below)
+  // puts it within hug_range_m all along; one fix per hug_baseline_m of travel.
+  int hug_reading = 850;
+  double hug_range_m = 0.008;
+  double hug_baseline_m = 0.15;
   double heading_baseline_m = 0.04;    // a side wall's fit spans this much travel
   double heading_steady_rad = 0.02;    // a side fit needs the heading this steady
   double heading_residual_m = 0.0008;  // rms off the fitted line: more is no straight wall
@@ -262,6 +267,18 @@ class Planner {
     double ss2 = 0.0;            // sum of the readings' distance variances
     double lo = 1e9, hi = -1e9;  // belief heading range
   };
+  // A wall hugged beside (its reading near saturation, its distance within a few millimetres
+  // all along): the true heading is the axis's and the distance across stays, whatever the
+  // believed pose did meanwhile.
+  struct HugFit {
+    int n = 0, misses = 0;
+    bool holding = false;  // the believed y follows the wall at wall_y while the hug lasts
+    double wall_y = 0.0, wall_sum = 0.0;
+    int wall_n = 0;
+    double s0 = 0.0, su = 0.0, sb = 0.0, suu = 0.0, sub = 0.0;  // travel u, belief b
+  };
+  std::array<HugFit, 2> hug_fit_{};
+  void finish_hug_fit(std::size_t k);
   struct FrontFit {
     int n = 0;
     double sw = 0.0, sphi = 0.0, sbelief = 0.0;  // weights (1 / variance), weighted sums

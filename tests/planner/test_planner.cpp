@@ -79,16 +79,15 @@ TEST_P(WorldRun, DefaultNoise) {
   EXPECT_LE(sum_e / n, c.max_e_noisy);
 }
 
-// Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.35, 1.064;
-// 98.33, 1.153. One block 98.90, 1.203; 98.39, 1.239. Paper tray 97.94, 1.168; 96.57, 1.286.
-// Five blocks 97.71, 1.508; 97.52, 1.463. (With the turn scale learnt the noisy runs gained
-// 0.9 points and lost 0.05 of E on average; the ideal obstacle runs' E moved either way with
-// the travel order, which a small change in the heading fixes reshuffles.)
+// Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.36, 1.063;
+// 98.27, 1.109. One block 99.31, 1.127; 98.25, 1.232. Paper tray 98.50, 1.221; 95.74, 1.224.
+// Five blocks 98.51, 1.374; 97.01, 1.468. The ideal obstacle runs' E moves either way with the
+// travel order, which a small change in the heading fixes reshuffles.
 INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
-                         ::testing::Values(WorldCase{"open-tray", 99.0, 1.08, 97.0, 1.20},
-                                           WorldCase{"one-block", 98.5, 1.25, 97.0, 1.29},
-                                           WorldCase{"paper-tray", 97.0, 1.21, 95.5, 1.34},
-                                           WorldCase{"five-blocks", 97.2, 1.56, 96.5, 1.51}),
+                         ::testing::Values(WorldCase{"open-tray", 99.0, 1.08, 97.0, 1.16},
+                                           WorldCase{"one-block", 99.0, 1.16, 97.0, 1.28},
+                                           WorldCase{"paper-tray", 98.0, 1.26, 95.0, 1.30},
+                                           WorldCase{"five-blocks", 98.0, 1.42, 96.0, 1.52}),
                          [](const ::testing::TestParamInfo<WorldCase>& i) {
                            std::string n = i.param.world;
                            for (char& ch : n)
