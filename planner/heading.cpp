@@ -36,41 +36,7 @@ void Planner::sample_headings(double axis) {
   for (std::size_t k = 0; k < 2; ++k) {
     const int sensor = k == 0 ? 0 : 5;
     const int reading = in_.ir[static_cast<std::size_t>(sensor)];
-    HugFit& h = hug_fit_[k];
-    if (reading >= p_.hug_reading && std::abs(belief) < 0.15) {
-      if (h.n == 0) h.s0 = odo_distance_;
-      // Along a straight wall across y the believed y follows the distance measured to it: the
-      // wall's place is taken over the hug's first 2 cm, then the believed drift across is put
-      // right as it happens (a tenth a cycle, which smooths the readings' noise), so the map's
-      // swath along the wall stays straight.
-      const double side = (k == 0 ? 1.0 : -1.0) * (std::cos(axis) > 0.0 ? 1.0 : -1.0);
-      const double clear =
-          std::abs(p_.ir_sensors[static_cast<std::size_t>(sensor)].y_m) + ir_distance(sensor);
-      if (h.holding) {
-        y_ += 0.1 * (h.wall_y - side * clear - y_);
-      } else {
-        h.wall_sum += y_ + side * clear;
-        ++h.wall_n;
-        if (odo_distance_ - h.s0 >= 0.02) {
-          h.holding = true;
-          h.wall_y = h.wall_sum / h.wall_n;
-        }
-      }
-      const double u = odo_distance_ - h.s0;
-      ++h.n;
-      h.su += u;
-      h.sb += belief;
-      h.suu += u * u;
-      h.sub += u * belief;
-      h.misses = 0;
-      if (u >= p_.hug_baseline_m) {
-        finish_hug_fit(k);  // one fix per baseline; the hold goes on
-        h.holding = true;
-      }
-    } else if (h.n > 0 && ++h.misses >= 3) {
-      finish_hug_fit(k);  // the wall ended or fell back: a lone noisy reading does not end it
-      h.holding = false;
-    }
+    sample_hug(k, sensor, axis, belief);
     WallFit& f = side_fit_[k];
     if (reading < p_.heading_min_reading || reading > p_.heading_max_reading) {
       // The wall ended or came too near: a corner, not a straight wall. The fit just before
@@ -82,14 +48,9 @@ void Planner::sample_headings(double axis) {
     }
     const double t = odo_distance_;
     const double d = side_wall_offset(sensor);
-    if (f.n == 0) f.t0 = t;
+    if (f.line.n == 0) f.t0 = t;
     const double u = t - f.t0;
-    ++f.n;
-    f.su += u;
-    f.sd += d;
-    f.suu += u * u;
-    f.sud += u * d;
-    f.sdd += d * d;
+    f.line.add(u, d);
     const double sigma = ir_sigma(sensor);
     f.ss2 += sigma * sigma;
     f.sbelief += belief;
@@ -154,19 +115,15 @@ void Planner::finish_rear_fit() {
 
 void Planner::finish_side_fit(std::size_t k) {
   WallFit& f = side_fit_[k];
-  const double n = f.n;
-  const double span = f.su / n;
-  const double var = f.suu / n - span * span;
+  const double n = f.line.n;
+  const double var = f.line.var_u();
   // Only along a steady heading: while the robot steers, the sensor ahead of the centre swings
   // sideways and the fit would read that as an angle.
   const bool steady = f.hi - f.lo < p_.heading_steady_rad;
-  if (f.n >= 8 && steady && var > 0.0 && std::sqrt(var) * 3.4 >= 0.5 * p_.heading_baseline_m) {
-    const double mean_d = f.sd / n;
-    const double cov = f.sud / n - span * mean_d;
-    const double slope = cov / var;
+  if (f.line.n >= 8 && steady && var > 0.0 && std::sqrt(var) * 3.4 >= 0.5 * p_.heading_baseline_m) {
+    const double slope = f.line.cov() / var;
     // A straight wall lies on a line: what the line leaves unexplained is sensor noise only.
-    const double residual = f.sdd / n - mean_d * mean_d - slope * cov;
-    if (residual > p_.heading_residual_m * p_.heading_residual_m) {
+    if (f.line.residual(slope) > p_.heading_residual_m * p_.heading_residual_m) {
       f = WallFit{};
       return;
     }
@@ -185,20 +142,52 @@ void Planner::finish_side_fit(std::size_t k) {
   f = WallFit{};
 }
 
+void Planner::sample_hug(std::size_t k, int sensor, double axis, double belief) {
+  HugFit& h = hug_fit_[k];
+  if (in_.ir[static_cast<std::size_t>(sensor)] >= p_.hug_reading && std::abs(belief) < 0.15) {
+    if (h.line.n == 0) h.s0 = odo_distance_;
+    // Along a straight wall across y the believed y follows the distance measured to it: the
+    // wall's place is taken over the hug's first 2 cm, then the believed drift across is put
+    // right as it happens (a tenth a cycle, which smooths the readings' noise), so the map's
+    // swath along the wall stays straight.
+    const double side = (k == 0 ? 1.0 : -1.0) * (std::cos(axis) > 0.0 ? 1.0 : -1.0);
+    const double clear =
+        std::abs(p_.ir_sensors[static_cast<std::size_t>(sensor)].y_m) + ir_distance(sensor);
+    if (h.holding) {
+      y_ += 0.1 * (h.wall_y - side * clear - y_);
+    } else {
+      h.wall_sum += y_ + side * clear;
+      ++h.wall_n;
+      if (odo_distance_ - h.s0 >= 0.02) {
+        h.holding = true;
+        h.wall_y = h.wall_sum / h.wall_n;
+      }
+    }
+    const double u = odo_distance_ - h.s0;
+    h.line.add(u, belief);
+    h.misses = 0;
+    if (u >= p_.hug_baseline_m) {
+      finish_hug_fit(k);  // one fix per baseline; the hold goes on
+      h.holding = true;
+    }
+  } else if (h.line.n > 0 && ++h.misses >= 3) {
+    finish_hug_fit(k);  // the wall ended or fell back: a lone noisy reading does not end it
+    h.holding = false;
+  }
+}
+
 void Planner::finish_hug_fit(std::size_t k) {
   // Hugging a straight wall the robot was driven along it: its true heading stayed the axis's
   // (to the hug range over the travel), so the believed heading's drift meanwhile is the error.
   // The belief is fitted against travel and taken at the end, where the error now is. Along
   // the first strip, before any fix, this is what teaches the curvature.
   HugFit& h = hug_fit_[k];
-  const double n = h.n;
-  if (h.n >= 10) {
-    const double mu = h.su / n, mb = h.sb / n;
-    const double var_u = h.suu / n - mu * mu;
+  if (h.line.n >= 10) {
+    const double var_u = h.line.var_u();
     const double length = odo_distance_ - h.s0;
     if (length >= p_.hug_baseline_m && var_u > 0.0) {
-      const double slope = (h.sub / n - mu * mb) / var_u;
-      const double belief_end = mb + slope * (length - mu);
+      const double slope = h.line.cov() / var_u;
+      const double belief_end = h.line.mean_v() + slope * (length - h.line.mean_u());
       const double range2 = p_.hug_range_m * p_.hug_range_m;
       apply_heading_fix(-belief_end, 2.0 * range2 / 12.0 / (length * length) + 1e-6);
     }

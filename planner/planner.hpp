@@ -261,9 +261,28 @@ class Planner {
   double ir_noise_ = -1.0;  // sigma, relative; < 0 until measured
   double gap_scale_ = 1.0;
   // Heading from walls (heading.cpp).
-  struct WallFit {
+  // Running sums for a least-squares line v(u).
+  struct LineSums {
     int n = 0;
-    double t0 = 0.0, su = 0.0, sd = 0.0, suu = 0.0, sud = 0.0, sdd = 0.0, sbelief = 0.0;
+    double su = 0.0, sv = 0.0, suu = 0.0, suv = 0.0, svv = 0.0;
+    void add(double u, double v) {
+      ++n;
+      su += u;
+      sv += v;
+      suu += u * u;
+      suv += u * v;
+      svv += v * v;
+    }
+    double mean_u() const { return su / n; }
+    double mean_v() const { return sv / n; }
+    double var_u() const { return suu / n - mean_u() * mean_u(); }
+    double cov() const { return suv / n - mean_u() * mean_v(); }
+    // What the line leaves unexplained (mean square), given its slope.
+    double residual(double slope) const { return svv / n - mean_v() * mean_v() - slope * cov(); }
+  };
+  struct WallFit {
+    double t0 = 0.0, sbelief = 0.0;
+    LineSums line;               // the wall's offset against travel
     double ss2 = 0.0;            // sum of the readings' distance variances
     double lo = 1e9, hi = -1e9;  // belief heading range
   };
@@ -271,13 +290,15 @@ class Planner {
   // all along): the true heading is the axis's and the distance across stays, whatever the
   // believed pose did meanwhile.
   struct HugFit {
-    int n = 0, misses = 0;
+    int misses = 0;
     bool holding = false;  // the believed y follows the wall at wall_y while the hug lasts
     double wall_y = 0.0, wall_sum = 0.0;
     int wall_n = 0;
-    double s0 = 0.0, su = 0.0, sb = 0.0, suu = 0.0, sub = 0.0;  // travel u, belief b
+    double s0 = 0.0;
+    LineSums line;  // the believed heading against travel
   };
   std::array<HugFit, 2> hug_fit_{};
+  void sample_hug(std::size_t k, int sensor, double axis, double belief);
   void finish_hug_fit(std::size_t k);
   struct FrontFit {
     int n = 0;
