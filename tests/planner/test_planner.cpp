@@ -85,7 +85,7 @@ TEST_P(WorldRun, DefaultNoise) {
 // travel order, which a small change in the heading fixes reshuffles.
 INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
                          ::testing::Values(WorldCase{"open-tray", 99.0, 1.08, 97.0, 1.16},
-                                           WorldCase{"one-block", 99.0, 1.16, 97.0, 1.28},
+                                           WorldCase{"one-block", 99.0, 1.16, 97.0, 1.27},
                                            WorldCase{"paper-tray", 98.0, 1.26, 95.0, 1.30},
                                            WorldCase{"five-blocks", 98.0, 1.42, 96.0, 1.52}),
                          [](const ::testing::TestParamInfo<WorldCase>& i) {
