@@ -303,6 +303,10 @@ TEST(Load, BenchFanningMetricsOutTo32SubscribersAnd8StuckClients) {
   NoMethods handler;
   daemon::ControlServerOptions o;
   o.hello = {{"daemon", "bench"}};
+  // The stuck clients must outlast the burst, whose 2000 ticks of 1 ms took up to 19 s under a
+  // sanitizer on a loaded machine (the default stuck_after is 10 s): dropping them when stuck is
+  // Load.ClientsThatNeverRead...'s to check, this bench measures the fan-out.
+  o.stuck_after = std::chrono::seconds(120);
   daemon::ControlServer server(io.get_executor(), handler, o);
   const std::string path = dir / "s.sock";
   server.listen(path, std::nullopt);
@@ -365,9 +369,8 @@ TEST(Load, BenchFanningMetricsOutTo32SubscribersAnd8StuckClients) {
       static_cast<unsigned long long>(stats.dropped),
       static_cast<unsigned long long>(stats.disconnected));
   EXPECT_LT(share_pct, 5.0);
-  EXPECT_EQ(stats.clients,
-            40u);  // within stuck_after (10 s) a stuck subscriber only loses old metrics
-  EXPECT_GT(stats.dropped, 0u);  // ... once its bounded queue is full
+  EXPECT_EQ(stats.clients, 40u);  // within stuck_after a stuck subscriber only loses old metrics
+  EXPECT_GT(stats.dropped, 0u);   // ... once its bounded queue is full
   EXPECT_GT(least, kEvents / 2);
   readers.clear();
   stuck.clear();
