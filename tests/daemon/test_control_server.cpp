@@ -142,7 +142,9 @@ TEST_F(ServerTest, AClientThatReadsNothingAtAllIsDisconnected) {
 class StuckServerTest : public ServerTest {
  protected:
   void SetUp() override {
-    stuck_after_ = std::chrono::milliseconds(200);
+    // Long beside the two bursts: under a sanitizer on a loaded machine they took long enough
+    // to outlast 200 ms, and the slow client's queue, full since the first, was judged stuck too.
+    stuck_after_ = std::chrono::milliseconds(2000);
     ServerTest::SetUp();
   }
 };
@@ -173,6 +175,7 @@ TEST_F(StuckServerTest, ASubscriberThatNeverReadsIsDroppedOnceItsQueueStaysFull)
   int read = 0;
   while (slow.next(std::chrono::milliseconds(300))) ++read;
   EXPECT_GT(read, 10);
+  std::this_thread::sleep_for(stuck_after_);
   burst(1000);  // the stuck queue has been full longer than stuck_after
   for (int i = 0; i < 50 && on_io([&] { return server_->stats().clients; }) > 1; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
