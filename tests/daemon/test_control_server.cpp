@@ -12,6 +12,7 @@
 
 #include "daemon/rpc_client.hpp"
 #include "daemon/service/control_server.hpp"
+#include "support/sanitizers.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -104,8 +105,12 @@ TEST_F(ServerTest, ASlowSubscriberLosesOldMetricsAndNeverBlocksThePublisher) {
   const auto stats = on_io([&] { return server_->stats(); });
   EXPECT_GT(stats.dropped, 3000u);
   EXPECT_EQ(stats.disconnected, 0u);
-  // Per publish, on average: a few microseconds (one enqueue per client, never a wait).
-  EXPECT_LT(total_ms / 4000, 0.5);
+  // Per publish, on average: a few microseconds (one enqueue per client, never a wait). A
+  // publish that waited for the reader would never return: under a sanitizer, where the time is
+  // the instrumentation's and the machine's (0.54 ms once under ASan), returning is the check.
+  if (!coverd::testing::kSanitized) {
+    EXPECT_LT(total_ms / 4000, 0.5);
+  }
   std::printf(
       "4000 publishes to a client that does not read: %.1f ms in all, worst %.0f us, "
       "%llu dropped\n",
