@@ -317,6 +317,9 @@ WheelSpeeds Planner::run(Action& a) {
       double off = 0.0;
       if (strip) {
         keep_off_sides(a.hold, y_, side_clearance(1), side_clearance(-1));
+        // A wall beside that recedes (a corner passing) is not followed so far that a gap
+        // opens to the strip before.
+        if (a.reach_dir != 0 && (a.hold - a.reach) * a.reach_dir > 0.0) a.hold = a.reach;
         off = -a.dir * (y_ - a.hold);
         const double open = open_run_ahead(a.dir);
         if (open <= 0.0005) {
@@ -329,8 +332,8 @@ WheelSpeeds Planner::run(Action& a) {
         // (the last strip of a zigzag hugs the wall instead of leaving a sliver).
         if (gap < 1.0) {
           const double hug = y_ + a.dir * (gap - stop_gap());
-          if ((hug - a.start) * a.dir <= max_spacing_ + 1e-9 && (hug - a.target) * a.dir > 0.0)
-            a.target = hug;
+          const bool within = a.reach_dir == 0 || (hug - a.reach) * a.reach_dir <= 1e-9;
+          if (within && (hug - a.target) * a.dir > 0.0) a.target = hug;
         }
         const double remaining = (a.target - y_) * a.dir;
         if (remaining < 0.0005) {

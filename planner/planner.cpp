@@ -61,7 +61,7 @@ WheelSpeeds Planner::step(const Readings& in) {
     progress_s_ = in.time_s;
     // First back down to the wall below, if there is one near, so the first strip hugs it.
     begin_subregion();
-    push_shift(-1, y_ - p_.radius_m, 1);
+    push_shift(-1, y_ - p_.radius_m, 1, false);
     bootstrap_ = true;
   }
   track_pose(in);
@@ -210,7 +210,10 @@ void Planner::after_shift(const Action& shift) {
   const double moved = std::abs(y_ - shift.start);
   if (bootstrap_ || last_outcome_ == Outcome::Reached || moved >= 0.003) {
     bootstrap_ = false;
-    push_strip(shift.next_dir);
+    // Where the shift ended may be past its reach (it was stopped by nothing across): the strip
+    // may follow a wall beside no farther than either.
+    const bool past = (y_ - shift.reach) * shift.reach_dir > 0.0;
+    push_strip(shift.next_dir, shift.reach_dir, past ? y_ : shift.reach);
     // Stopped by something across the move: hold the strip a little off it, never into it
     // (a corner it stopped at may be out of every beam's sight).
     if (last_outcome_ == Outcome::Blocked) queue_.back().hold -= shift.dir * keep_gap();
@@ -252,6 +255,7 @@ void Planner::at_target() {
     j = e;
   }
   double y_s = y_;
+  int limit = 0;  // the side the strip's band may not move to: a gap would open behind it
   if (best_b >= best_a) {
     const double a = m.y_of(best_a) - 0.5 * cell, b = m.y_of(best_b) + 0.5 * cell;
     // Start beside the edge nearer the robot (it came over the covered floor there) and
@@ -261,20 +265,21 @@ void Planner::at_target() {
       y_s = 0.5 * (a + b);
     } else if (from_below) {
       y_s = a - p_.overlap_m + cover_r_;
-      vdir_ = 1;
+      vdir_ = limit = 1;
     } else {
       y_s = b + p_.overlap_m - cover_r_;
-      vdir_ = -1;
+      vdir_ = limit = -1;
     }
     y_s = std::clamp(y_s, y_ - reach, y_ + reach);
   }
   const int plus = open_along(1, y_s), minus = open_along(-1, y_s);
   const int dir = plus == minus ? -last_dir_ : (plus > minus ? 1 : -1);
   begin_subregion();
+  // A strip placed against the covered floor behind it follows no wall beside away from it.
   if (std::abs(y_s - y_) > 0.002) {
     push_shift(sign_of(y_s - y_), y_s, dir);
   } else {
-    push_strip(dir);
+    push_strip(dir, limit, y_s);
   }
 }
 
@@ -409,7 +414,7 @@ void Planner::push_turn(double heading) {
   queue_.push_back(t);
 }
 
-void Planner::push_strip(int dir) {
+void Planner::push_strip(int dir, int reach_dir, double reach) {
   mode_ = Mode::Normal;
   side_wall_ = {false, false};
   Action s;
@@ -418,11 +423,13 @@ void Planner::push_strip(int dir) {
   s.dir = dir;
   s.hold = y_;
   s.tx = x_;
+  s.reach_dir = reach_dir;
+  s.reach = reach;
   push_turn(s.heading);
   queue_.push_back(s);
 }
 
-void Planner::push_shift(int v, double target_y, int next_dir) {
+void Planner::push_shift(int v, double target_y, int next_dir, bool limited) {
   // Never into floor the map already knows the centre cannot reach (an obstacle seen within a
   // radius): the move would end against it, maybe at a corner no beam sees.
   const FloorMap& m = *map_;
@@ -443,6 +450,9 @@ void Planner::push_shift(int v, double target_y, int next_dir) {
   s.start = y_;
   s.target = target_y;
   s.next_dir = next_dir;
+  // From a strip: the next strip's band may reach at most a spacing past it.
+  s.reach_dir = limited ? v : 0;
+  s.reach = y_ + v * max_spacing_;
   push_turn(s.heading);
   queue_.push_back(s);
 }

@@ -169,7 +169,11 @@ class Planner {
     double start = 0.0;         // Shift: y where it began
     double tx = 0.0, ty = 0.0;  // Goto target; Back: where it began
     int next_dir = 1;           // Shift: the strip that follows
-    bool aligned = false;       // Goto: heading settled on the target
+    // Strip and Shift: beyond `reach` (towards reach_dir; 0: no limit) a gap would open to the
+    // floor covered behind. A strip's hold and a shift's hug of a wall ahead stop there.
+    int reach_dir = 0;
+    double reach = 0.0;
+    bool aligned = false;  // Goto: heading settled on the target
   };
 
   // Sensing (motion.cpp).
@@ -212,8 +216,8 @@ class Planner {
   void watchdog();
   bool shift_failed_near(double x, double y, int v) const;
   void push_turn(double heading);
-  void push_strip(int dir);
-  void push_shift(int v, double target_y, int next_dir);
+  void push_strip(int dir, int reach_dir = 0, double reach = 0.0);
+  void push_shift(int v, double target_y, int next_dir, bool limited = true);
   void add_landmark(LandmarkKind kind, double x, double y, EdgeKind via);
   void begin_subregion();
   void end_subregion();
