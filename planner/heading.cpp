@@ -144,21 +144,21 @@ void Planner::finish_side_fit(std::size_t k) {
 
 void Planner::sample_hug(std::size_t k, int sensor, double axis, double belief) {
   HugFit& h = hug_fit_[k];
-  if (in_.ir[static_cast<std::size_t>(sensor)] >= p_.hug_reading && std::abs(belief) < 0.15) {
+  if (in_.ir[static_cast<std::size_t>(sensor)] >= p_.hug_reading &&
+      std::abs(belief) < p_.hug_max_belief_rad) {
     if (h.line.n == 0) h.s0 = odo_distance_;
     // Along a straight wall across y the believed y follows the distance measured to it: the
-    // wall's place is taken over the hug's first 2 cm, then the believed drift across is put
-    // right as it happens (a tenth a cycle, which smooths the readings' noise), so the map's
-    // swath along the wall stays straight.
+    // wall's place is taken over the hug's first centimetres, then the believed drift across is
+    // put right as it happens, so the map's swath along the wall stays straight.
     const double side = (k == 0 ? 1.0 : -1.0) * (std::cos(axis) > 0.0 ? 1.0 : -1.0);
     const double clear =
         std::abs(p_.ir_sensors[static_cast<std::size_t>(sensor)].y_m) + ir_distance(sensor);
     if (h.holding) {
-      y_ += 0.1 * (h.wall_y - side * clear - y_);
+      apply_cross_fix(h.wall_y - side * clear);
     } else {
       h.wall_sum += y_ + side * clear;
       ++h.wall_n;
-      if (odo_distance_ - h.s0 >= 0.02) {
+      if (odo_distance_ - h.s0 >= p_.hug_place_m) {
         h.holding = true;
         h.wall_y = h.wall_sum / h.wall_n;
       }
@@ -170,10 +170,17 @@ void Planner::sample_hug(std::size_t k, int sensor, double axis, double belief) 
       finish_hug_fit(k);  // one fix per baseline; the hold goes on
       h.holding = true;
     }
-  } else if (h.line.n > 0 && ++h.misses >= 3) {
+  } else if (h.line.n > 0 && ++h.misses > p_.hug_max_misses) {
     finish_hug_fit(k);  // the wall ended or fell back: a lone noisy reading does not end it
     h.holding = false;
   }
+}
+
+void Planner::apply_cross_fix(double measured_y) {
+  // The believed y moves a share of the way to where a hugged wall puts it each cycle, which
+  // smooths the readings' noise. With the heading fixes, the only writes to the pose besides
+  // the odometry's own (track_pose).
+  y_ += p_.hug_y_gain * (measured_y - y_);
 }
 
 void Planner::finish_hug_fit(std::size_t k) {

@@ -60,6 +60,10 @@ struct PlannerParams {
   int hug_reading = 850;
   double hug_range_m = 0.008;
   double hug_baseline_m = 0.15;
+  int hug_max_misses = 2;              // readings below hug_reading in a row a hug survives
+  double hug_max_belief_rad = 0.15;    // a hug counts only with the belief this near the axis
+  double hug_place_m = 0.02;           // the hugged wall's place is averaged over this travel
+  double hug_y_gain = 0.1;             // then the believed y moves this share to it each cycle
   double heading_baseline_m = 0.04;    // a side wall's fit spans this much travel
   double heading_steady_rad = 0.02;    // a side fit needs the heading this steady
   double heading_residual_m = 0.0008;  // rms off the fitted line: more is no straight wall
@@ -304,6 +308,7 @@ class Planner {
   std::array<HugFit, 2> hug_fit_{};
   void sample_hug(std::size_t k, int sensor, double axis, double belief);
   void finish_hug_fit(std::size_t k);
+  void apply_cross_fix(double measured_y);  // the believed y, from a hugged wall
   struct FrontFit {
     int n = 0;
     double sw = 0.0, sphi = 0.0, sbelief = 0.0;  // weights (1 / variance), weighted sums
