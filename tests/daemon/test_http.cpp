@@ -405,7 +405,11 @@ TEST_F(Http, MetricsFollowThePrometheusTextFormat) {
   json m;
   for (int i = 0; i < 200; ++i) {
     m = c.call("status")["result"]["metrics"];
-    if (m.is_object() && m["C"].is_number() && m["C"].get<double>() > 1.0) break;
+    // Both under way: the camera may count some floor while the first turn in place has not
+    // yet moved the centre.
+    if (m.is_object() && m["C"].is_number() && m["C"].get<double>() > 1.0 &&
+        m.value("D_a", 0.0) > 0.0)
+      break;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   ASSERT_TRUE(m["C"].is_number());
