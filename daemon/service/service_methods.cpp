@@ -269,7 +269,13 @@ void Service::method_graph(const Responder& respond) {
        {"edges", edges},
        {"subregions", subregions},
        {"stalls", s.stalls},
-       {"heading_fixes", s.heading_fixes}});
+       {"heading_fixes", s.heading_fixes},
+       // What the planner has learnt of the robot on the way (planner/DESIGN.md).
+       {"calibration",
+        {{"curvature_rad_per_m", s.curvature},
+         {"turn_scale", s.turn_scale},
+         {"ir_noise", s.ir_noise},
+         {"spacing_m", s.spacing_m}}}});
 }
 
 // The page's address; with the token only for peers that may control runs.

@@ -395,6 +395,14 @@ TEST_F(Http, GraphIsThePlannersOwn) {
     EXPECT_TRUE(r["state"] == "active" || r["state"] == "covered");
   }
   EXPECT_TRUE(g["landmarks"].is_array());
+  // The wheels' errors the planner learns stay inside its limits; the strips' spacing leaves
+  // no gap between neighbouring discs (robot 53 mm).
+  const json& cal = g["calibration"];
+  EXPECT_LE(std::abs(cal["curvature_rad_per_m"].get<double>()), 0.5);
+  EXPECT_LE(std::abs(cal["turn_scale"].get<double>()), 0.05);
+  EXPECT_GE(cal["ir_noise"].get<double>(), 0.0);
+  EXPECT_GT(cal["spacing_m"].get<double>(), 0.03);
+  EXPECT_LT(cal["spacing_m"].get<double>(), 0.053);
   RpcClient c(socket());
   EXPECT_EQ(c.call("graph")["result"]["run"], g["run"]);
 }
