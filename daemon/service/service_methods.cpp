@@ -78,6 +78,7 @@ void Service::method_status(const Responder& respond) {
             {"clients", stats.clients},
             {"dropped", stats.dropped},
             {"disconnected", stats.disconnected},
+            {"idle_closed", stats.idle_closed},
             {"records_dir", records_.dir().string()},
             {"arena", {{"width_m", arena_width_m_}, {"height_m", arena_height_m_}}},
             {"robot", {{"diameter_m", options_.config.robot.diameter_m}}},

@@ -312,9 +312,15 @@ class IdleTimeout : public ::testing::Test {
 };
 
 TEST_F(IdleTimeout, AClientThatSendsNothingIsClosed) {
+  const auto closed_so_far = [] {
+    RpcClient asker(daemon_->socket);
+    return asker.call("status")["result"]["idle_closed"].get<int>();
+  };
+  const int before = closed_so_far();
   RpcClient c(daemon_->socket);
   ASSERT_TRUE(c.next_event("hello", std::chrono::seconds(5)));
   expect_closed_for_idling(c);
+  EXPECT_EQ(closed_so_far(), before + 1);  // status counts the clients closed for idling
 }
 
 TEST_F(IdleTimeout, APartialLineIsNoRequest) {
