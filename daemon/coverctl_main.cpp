@@ -39,8 +39,9 @@ constexpr const char* kHelp =
     "  status [--json]     the daemon's state, its links and the current run\n"
     "  start [--name N]    start a coverage run; prints its id\n"
     "  stop                stop the current run (the robot stops); prints how it ended\n"
-    "  tail [--json]       one line per metrics event (t, C, D_a, E, state) until the run\n"
-    "                      ends or Ctrl-C; --json prints the raw events as JSON Lines\n"
+    "  tail [--json]       one line per metrics event (t, C, D_a, E, state), and the run's\n"
+    "                      end and error events, until the run ends or Ctrl-C; --json prints\n"
+    "                      the raw events as JSON Lines\n"
     "  map --out PNG       save the current false-colour coverage map\n"
     "  runs [--json]       the run records\n"
     "  dashboard           the address of the daemon's live page (http.listen); for a user who\n"
@@ -211,11 +212,14 @@ int cmd_tail(Client& c, bool as_json) {
     }
     const std::string method = m.value("method", "");
     const json params = m.value("params", json::object());
-    if (method != "metrics" && method != "run") continue;
+    if (method != "metrics" && method != "run" && method != "error") continue;
     if (as_json) {
       std::cout << m.dump() << std::endl;
     } else if (method == "metrics") {
       std::cout << metrics_line(params) << std::endl;
+    } else if (method == "error") {  // the run goes on: a records file that cannot be written
+      std::cout << "error " << params.value("what", "") << ": " << params.value("message", "")
+                << std::endl;
     } else {
       std::cout << "run " << params.value("run", "") << " " << params.value("state", "") << ": "
                 << params.value("reason", "") << std::endl;

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include "daemon/daemon_fixture.hpp"
 
 namespace coverd::testing {
@@ -113,6 +115,21 @@ TEST(RecordsFaults, WritesFailingMidRunAreReportedAndTheRunGoesOn) {
   ASSERT_EQ(error_code(started), 0) << started.dump();
   const std::string run = started["result"]["run"];
   const fs::path folder = dir.path / "runs" / run;
+  // coverctl tail shows the error events too, and goes on to the run's end. Its output is
+  // read as it comes, so that it never waits on a full pipe.
+  Child tail = spawn({kCoverctl, "--socket", daemon.socket, "tail"});
+  int tail_code = -1;
+  std::string tail_out;
+  std::thread tail_reader([&] { tail_code = tail.finish(0, &tail_out); });
+  struct Reaper {  // on every way out: a tail still waiting is ended, its reader joined
+    Child& child;
+    std::thread& reader;
+    ~Reaper() {
+      if (!reader.joinable()) return;
+      ::kill(child.pid, SIGTERM);
+      reader.join();
+    }
+  } reaper{tail, tail_reader};
 
   std::vector<json> errors;
   std::optional<json> end;
@@ -127,7 +144,12 @@ TEST(RecordsFaults, WritesFailingMidRunAreReportedAndTheRunGoesOn) {
     if (method == "run" && (*m)["params"]["state"] != "started") end = (*m)["params"];
   }
   ASSERT_TRUE(end) << "the run did not end";
+  tail_reader.join();                                     // tail ends with the run
   EXPECT_EQ((*end)["state"], "finished") << end->dump();  // it went on to the end
+  EXPECT_EQ(tail_code, 0) << tail_out;
+  EXPECT_NE(tail_out.find("error records: "), std::string::npos) << tail_out;
+  EXPECT_NE(tail_out.find("File too large"), std::string::npos) << tail_out;
+  EXPECT_NE(tail_out.find(" finished"), std::string::npos) << tail_out;
   ASSERT_FALSE(errors.empty()) << "no error event";
   EXPECT_GT(metrics_after_error, 10);  // the socket kept streaming
   for (const auto& e : errors) {
