@@ -126,6 +126,22 @@ int FloorMap::open_beyond(double x0_m, double x1_m, double y_from_m, double y_to
   return n;
 }
 
+int FloorMap::open_beyond_x(double x_from_m, double x_to_m, double y0_m, double y1_m) const {
+  const int j0 = std::max(0, row(std::min(y0_m, y1_m))),
+            j1 = std::min(n_ - 1, row(std::max(y0_m, y1_m)));
+  const int ia = col(x_from_m), ib = col(x_to_m);
+  const int step = ib >= ia ? 1 : -1;
+  int n = 0;
+  for (int j = j0; j <= j1; ++j) {
+    for (int i = ia;; i += step) {
+      if (has(i, j, kObstacle)) break;
+      if (open_floor(i, j)) ++n;
+      if (i == ib) break;
+    }
+  }
+  return n;
+}
+
 int FloorMap::gain_at(double x_m, double y_m, double radius_m) const {
   const int j0 = std::max(0, row(y_m - radius_m)), j1 = std::min(n_ - 1, row(y_m + radius_m));
   const double r2 = radius_m * radius_m;

@@ -59,6 +59,9 @@ class FloorMap {
   // stopping in each column at the first obstacle cell (what lies behind it is not floor to
   // count on). Unknown cells count: they may be floor.
   int open_beyond(double x0_m, double x1_m, double y_from_m, double y_to_m) const;
+  // The same along rows: open floor cells of the rows between y0 and y1, counted from x_from
+  // towards x_to, stopping in each row at the first obstacle cell.
+  int open_beyond_x(double x_from_m, double x_to_m, double y0_m, double y1_m) const;
   // Open, seen floor cells within radius_m of (x, y): what a disc there would add.
   int gain_at(double x_m, double y_m, double radius_m) const;
   bool obstacle_within(double x_m, double y_m, double radius_m) const;

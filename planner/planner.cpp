@@ -228,8 +228,9 @@ void Planner::at_target() {
   // (with the usual overlap) or, where the open interval is narrower than a strip, centred on it.
   const FloorMap& m = *map_;
   const double cell = m.cell();
+  // Open floor along the strip to come, up to what stops it: beyond a wall is no floor.
   const auto open_along = [&](int dir, double y) {
-    return m.open_in_box(x_, x_ + dir * 0.1, y - cover_r_, y + cover_r_, false);
+    return m.open_beyond_x(x_, x_ + dir * 0.1, y - cover_r_, y + cover_r_);
   };
   // The column a little way along the strip to come: the robot's own arrival has swept the
   // column it stands in.

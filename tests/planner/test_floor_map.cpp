@@ -29,6 +29,21 @@ TEST(FloorMap, ObstacleBlocksTheCentreWithinItsRadius) {
   EXPECT_FALSE(m.open_floor(m.col(0.2), m.row(0.2)));
 }
 
+TEST(FloorMap, OpenFloorAlongRowsEndsAtAWall) {
+  // Cells beyond a wall were never seen and never swept: they are no floor to count on.
+  FloorMap m(0.0, 0.0, 0.005, 0.5, 0.02);
+  const int j0 = m.row(0.09), j1 = m.row(0.11), wall = m.col(0.2);
+  for (int j = j0; j <= j1; ++j) m.mark_obstacle(m.x_of(wall), m.y_of(j));
+  const int rows = j1 - j0 + 1;
+  const int towards_wall = m.open_beyond_x(0.17, 0.27, 0.09, 0.11);
+  const int away = m.open_beyond_x(0.17, 0.07, 0.09, 0.11);
+  EXPECT_EQ(towards_wall, rows * (wall - m.col(0.17)));
+  EXPECT_EQ(away, rows * (m.col(0.17) - m.col(0.07) + 1));
+  EXPECT_GT(m.open_in_box(0.17, 0.27, 0.09, 0.11, false), towards_wall);  // counts beyond it
+  m.cover_disc(0.13, 0.1, 0.02);
+  EXPECT_LT(m.open_beyond_x(0.17, 0.07, 0.09, 0.11), away);
+}
+
 TEST(FloorMap, TheDiscSweepingAnObstacleCellClearsIt) {
   // A reflection placed where the robot's own disc then passes was misplaced.
   FloorMap m(0.0, 0.0, 0.005, 0.5, 0.025);

@@ -80,12 +80,13 @@ TEST_P(WorldRun, DefaultNoise) {
 }
 
 // Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.36, 1.063;
-// 98.27, 1.109. One block 99.31, 1.127; 98.25, 1.232. Paper tray 98.50, 1.221; 95.74, 1.224.
-// Five blocks 98.51, 1.374; 97.01, 1.468. The ideal obstacle runs' E moves either way with the
-// travel order, which a small change in the heading fixes reshuffles.
+// 98.27, 1.109. One block 99.23, 1.079; 98.14, 1.184. Paper tray 98.20, 1.209; 96.80, 1.224.
+// Five blocks 98.51, 1.374; 96.50, 1.443. The ideal obstacle runs' E moves either way with the
+// travel order, which a small change in the heading fixes reshuffles. One block is held to the
+// issue's targets with ideal sensing (99 % and 1.12), and to its E target with noise.
 INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
                          ::testing::Values(WorldCase{"open-tray", 99.0, 1.08, 97.0, 1.16},
-                                           WorldCase{"one-block", 99.0, 1.16, 97.0, 1.27},
+                                           WorldCase{"one-block", 99.0, 1.12, 97.0, 1.25},
                                            WorldCase{"paper-tray", 98.0, 1.26, 95.0, 1.30},
                                            WorldCase{"five-blocks", 98.0, 1.42, 96.0, 1.52}),
                          [](const ::testing::TestParamInfo<WorldCase>& i) {
