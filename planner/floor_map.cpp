@@ -110,36 +110,32 @@ int FloorMap::open_in_box(double x0_m, double x1_m, double y0_m, double y1_m,
   return n;
 }
 
-int FloorMap::open_beyond(double x0_m, double x1_m, double y_from_m, double y_to_m) const {
-  const int i0 = std::max(0, col(std::min(x0_m, x1_m))),
-            i1 = std::min(n_ - 1, col(std::max(x0_m, x1_m)));
-  const int ja = row(y_from_m), jb = row(y_to_m);
-  const int step = jb >= ja ? 1 : -1;
+int FloorMap::open_runs(int across0, int across1, int from, int to, bool along_y) const {
+  // Open cells of each line (a column when along_y, else a row) from `from` towards `to`,
+  // up to its first obstacle cell.
+  const int step = to >= from ? 1 : -1;
   int n = 0;
-  for (int i = i0; i <= i1; ++i) {
-    for (int j = ja;; j += step) {
+  for (int c = across0; c <= across1; ++c) {
+    for (int k = from;; k += step) {
+      const int i = along_y ? c : k, j = along_y ? k : c;
       if (has(i, j, kObstacle)) break;
       if (open_floor(i, j)) ++n;
-      if (j == jb) break;
+      if (k == to) break;
     }
   }
   return n;
 }
 
+int FloorMap::open_beyond(double x0_m, double x1_m, double y_from_m, double y_to_m) const {
+  const int i0 = std::max(0, col(std::min(x0_m, x1_m))),
+            i1 = std::min(n_ - 1, col(std::max(x0_m, x1_m)));
+  return open_runs(i0, i1, row(y_from_m), row(y_to_m), true);
+}
+
 int FloorMap::open_beyond_x(double x_from_m, double x_to_m, double y0_m, double y1_m) const {
   const int j0 = std::max(0, row(std::min(y0_m, y1_m))),
             j1 = std::min(n_ - 1, row(std::max(y0_m, y1_m)));
-  const int ia = col(x_from_m), ib = col(x_to_m);
-  const int step = ib >= ia ? 1 : -1;
-  int n = 0;
-  for (int j = j0; j <= j1; ++j) {
-    for (int i = ia;; i += step) {
-      if (has(i, j, kObstacle)) break;
-      if (open_floor(i, j)) ++n;
-      if (i == ib) break;
-    }
-  }
-  return n;
+  return open_runs(j0, j1, col(x_from_m), col(x_to_m), false);
 }
 
 int FloorMap::gain_at(double x_m, double y_m, double radius_m) const {

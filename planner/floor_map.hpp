@@ -78,6 +78,7 @@ class FloorMap {
   std::vector<std::uint8_t> cells_;
   std::vector<std::pair<int, int>> cleared_;  // obstacle cells swept in this call
   void rebuild_blocked_near();
+  int open_runs(int across0, int across1, int from, int to, bool along_y) const;
 };
 
 }  // namespace coverd::planner
