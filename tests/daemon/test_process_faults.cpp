@@ -137,6 +137,7 @@ TEST(ProcessFaults, TwentyRunsKilledAtRandomMomentsLeaveEveryRecordReadable) {
   const auto t_test = Clock::now();
 
   double run_ms = 0;  // how long a whole run takes here, so that kills spread over its phases
+  double run_s = 0;   // ... in robot time
   std::mt19937 random(20261215);
   std::map<std::string, std::string> finished;  // run -> summary.json, never to change again
   int interrupted = 0, killed_finished = 0, hit_tmp = 0, hit_torn = 0, no_summary = 0;
@@ -190,6 +191,7 @@ TEST(ProcessFaults, TwentyRunsKilledAtRandomMomentsLeaveEveryRecordReadable) {
       }
       run_ms = ms_since(t0);
       ASSERT_EQ((*end)["params"]["state"], "finished");
+      run_s = client.call("runs")["result"]["runs"][0]["t_s"].get<double>();
     }
 
     // A run, killed at a moment drawn from one of its phases in turn.
@@ -200,8 +202,7 @@ TEST(ProcessFaults, TwentyRunsKilledAtRandomMomentsLeaveEveryRecordReadable) {
       case 0:  // right after the start: the folder, the first summary, the first lines
         delay_ms = u * 20;
         break;
-      case 1:  // mid-run
-        delay_ms = run_ms * (0.2 + 0.6 * u);
+      case 1:  // mid-run: 20 to 80 % of the run's robot time (below)
         break;
       case 2:  // near the end
         delay_ms = run_ms * (0.85 + 0.15 * u);
@@ -212,7 +213,19 @@ TEST(ProcessFaults, TwentyRunsKilledAtRandomMomentsLeaveEveryRecordReadable) {
     }
     const json started = client.call("start", {{"name", "kill " + std::to_string(i)}});
     ASSERT_EQ(error_code(started), 0) << started.dump();
-    std::this_thread::sleep_for(std::chrono::microseconds(static_cast<long>(delay_ms * 1000)));
+    if (i % 4 == 1) {
+      // Mid-run by the run's own clock: wall time on a loaded machine runs faster or slower
+      // than the calibration run did, and a kill timed by it may come after the end.
+      const double at_s = run_s * (0.2 + 0.6 * u);
+      for (int poll = 0; poll < 20000; ++poll) {
+        const json r = client.call("status")["result"];
+        if (!r["run"].is_string() || (r["t_s"].is_number() && r["t_s"].get<double>() >= at_s))
+          break;
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      }
+    } else {
+      std::this_thread::sleep_for(std::chrono::microseconds(static_cast<long>(delay_ms * 1000)));
+    }
     daemon.stop(SIGKILL);
   }
   const double total_s = std::chrono::duration<double>(Clock::now() - t_test).count();
@@ -223,7 +236,7 @@ TEST(ProcessFaults, TwentyRunsKilledAtRandomMomentsLeaveEveryRecordReadable) {
       kKills, finished.size(), interrupted, killed_finished - 1, hit_tmp, hit_torn, no_summary,
       run_ms, total_s);
   EXPECT_EQ(finished.size(), static_cast<std::size_t>(kKills + 1));
-  EXPECT_GE(interrupted, kKills / 2);  // most kills land mid-run
+  EXPECT_GE(interrupted, kKills / 2);  // those right after the start and mid-run at least
 }
 
 }  // namespace
