@@ -144,9 +144,10 @@ TEST(DaemonCamera, ReplayModeSimStreamsRisingCoverageAndServesTheMap) {
   for (std::size_t i = 1; i < c.size(); ++i) EXPECT_GE(c[i], c[i - 1]) << "at " << i;
   // Lockstep with "sim" is capped at 20x real time, so the renderer keeps up.
   EXPECT_GT(c.back(), c.front() + 20.0);
-  // Under TSan the renderer and the coverage map run 5-15 times slower and drop the frames they
-  // cannot keep up with, so C ends lower; what C measures is checked by the other builds.
-  if (!kThreadSanitized) {
+  // Under the sanitizers the renderer and the coverage map run slower (TSan 5-15 times) and
+  // drop the frames they cannot keep up with, so C ends lower (ASan on a loaded CI machine:
+  // 84.9 %, against 94.9 % without); what C measures is checked by the normal build.
+  if (!kSanitized) {
     EXPECT_GT(c.back(), 85.0);
   }
   const double c_end = metrics.back()["C"], d_a = metrics.back()["D_a"],
