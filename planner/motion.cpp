@@ -332,7 +332,8 @@ WheelSpeeds Planner::run(Action& a) {
         // (the last strip of a zigzag hugs the wall instead of leaving a sliver).
         if (gap < 1.0) {
           const double hug = y_ + a.dir * (gap - stop_gap());
-          const bool within = a.reach_dir == 0 || (hug - a.reach) * a.reach_dir <= 1e-9;
+          // Not past a spacing from the strip before (the first move, down to a wall, has none).
+          const bool within = bootstrap_ || (hug - a.start) * a.dir <= max_spacing_ + 1e-9;
           if (within && (hug - a.target) * a.dir > 0.0) a.target = hug;
         }
         const double remaining = (a.target - y_) * a.dir;

@@ -61,7 +61,7 @@ WheelSpeeds Planner::step(const Readings& in) {
     progress_s_ = in.time_s;
     // First back down to the wall below, if there is one near, so the first strip hugs it.
     begin_subregion();
-    push_shift(-1, y_ - p_.radius_m, 1, false);
+    push_shift(-1, y_ - p_.radius_m, 1);
     bootstrap_ = true;
   }
   track_pose(in);
@@ -209,11 +209,12 @@ void Planner::after_strip(int dir) {
 void Planner::after_shift(const Action& shift) {
   const double moved = std::abs(y_ - shift.start);
   if (bootstrap_ || last_outcome_ == Outcome::Reached || moved >= 0.003) {
+    // The strip may follow a wall beside no farther than a spacing from the strip before, or
+    // than where the shift ended if that is farther (it hugged a wall ahead).
+    const int reach_dir = bootstrap_ ? 0 : shift.dir;
+    const double reach = shift.start + shift.dir * max_spacing_;
     bootstrap_ = false;
-    // Where the shift ended may be past its reach (it was stopped by nothing across): the strip
-    // may follow a wall beside no farther than either.
-    const bool past = (y_ - shift.reach) * shift.reach_dir > 0.0;
-    push_strip(shift.next_dir, shift.reach_dir, past ? y_ : shift.reach);
+    push_strip(shift.next_dir, reach_dir, (y_ - reach) * shift.dir > 0.0 ? y_ : reach);
     // Stopped by something across the move: hold the strip a little off it, never into it
     // (a corner it stopped at may be out of every beam's sight).
     if (last_outcome_ == Outcome::Blocked) queue_.back().hold -= shift.dir * keep_gap();
@@ -276,10 +277,10 @@ void Planner::at_target() {
   const int plus = open_along(1, y_s), minus = open_along(-1, y_s);
   const int dir = plus == minus ? -last_dir_ : (plus > minus ? 1 : -1);
   begin_subregion();
-  // A strip placed against the covered floor behind it follows no wall beside away from it.
   if (std::abs(y_s - y_) > 0.002) {
     push_shift(sign_of(y_s - y_), y_s, dir);
   } else {
+    // Placed against the covered floor behind it: it follows no wall beside away from it.
     push_strip(dir, limit, y_s);
   }
 }
@@ -430,7 +431,7 @@ void Planner::push_strip(int dir, int reach_dir, double reach) {
   queue_.push_back(s);
 }
 
-void Planner::push_shift(int v, double target_y, int next_dir, bool limited) {
+void Planner::push_shift(int v, double target_y, int next_dir) {
   // Never into floor the map already knows the centre cannot reach (an obstacle seen within a
   // radius): the move would end against it, maybe at a corner no beam sees.
   const FloorMap& m = *map_;
@@ -451,9 +452,6 @@ void Planner::push_shift(int v, double target_y, int next_dir, bool limited) {
   s.start = y_;
   s.target = target_y;
   s.next_dir = next_dir;
-  // From a strip: the next strip's band may reach at most a spacing past it.
-  s.reach_dir = limited ? v : 0;
-  s.reach = y_ + v * max_spacing_;
   push_turn(s.heading);
   queue_.push_back(s);
 }

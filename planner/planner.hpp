@@ -173,8 +173,8 @@ class Planner {
     double start = 0.0;         // Shift: y where it began
     double tx = 0.0, ty = 0.0;  // Goto target; Back: where it began
     int next_dir = 1;           // Shift: the strip that follows
-    // Strip and Shift: beyond `reach` (towards reach_dir; 0: no limit) a gap would open to the
-    // floor covered behind. A strip's hold and a shift's hug of a wall ahead stop there.
+    // Strip: beyond `reach` (towards reach_dir; 0: no limit) a gap would open to the floor
+    // covered behind; the hold, following a wall beside, stops there.
     int reach_dir = 0;
     double reach = 0.0;
     bool aligned = false;  // Goto: heading settled on the target
@@ -221,7 +221,7 @@ class Planner {
   bool shift_failed_near(double x, double y, int v) const;
   void push_turn(double heading);
   void push_strip(int dir, int reach_dir = 0, double reach = 0.0);
-  void push_shift(int v, double target_y, int next_dir, bool limited = true);
+  void push_shift(int v, double target_y, int next_dir);
   void add_landmark(LandmarkKind kind, double x, double y, EdgeKind via);
   void begin_subregion();
   void end_subregion();
