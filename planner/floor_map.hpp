@@ -64,7 +64,8 @@ class FloorMap {
   int open_beyond_x(double x_from_m, double x_to_m, double y0_m, double y1_m) const;
   // Open, seen floor cells within radius_m of (x, y): what a disc there would add.
   int gain_at(double x_m, double y_m, double radius_m) const;
-  bool obstacle_within(double x_m, double y_m, double radius_m) const;
+  // An obstacle cell within radius_m of (x, y), and at most max_dx_m from it in x.
+  bool obstacle_within(double x_m, double y_m, double radius_m, double max_dx_m = 1e9) const;
   int count(std::uint8_t flag) const;
 
  private:

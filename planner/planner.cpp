@@ -437,8 +437,12 @@ void Planner::push_shift(int v, double target_y, int next_dir) {
   const FloorMap& m = *map_;
   const double step = 0.5 * m.cell();
   const double clear = p_.radius_m - p_.shift_check_slack_m;
+  // Cells farther across than r - shift_beside_m are a wall beside, slid along: a cell holds
+  // its wall up to half a cell inside the free side, and IR noise scatters it more (cells of
+  // the wall beside clipped shifts along it to a few millimetres).
+  const double beside = p_.radius_m - p_.shift_beside_m;
   for (double y = y_ + v * 2.0 * m.cell(); (target_y - y) * v > 0.0; y += v * step) {
-    if (m.obstacle_within(x_, y, clear)) {
+    if (m.obstacle_within(x_, y, clear, beside)) {
       target_y = y - v * step;
       break;
     }

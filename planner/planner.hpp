@@ -83,6 +83,7 @@ struct PlannerParams {
   double max_curvature = 0.5;          // rad/m: wheels differing by 2.6 % at most
   double max_turn_scale = 0.05;        // turns 5 % off at most
   double shift_check_slack_m = 0.003;  // a shift stops short of obstacle cells within r - this
+  double shift_beside_m = 0.004;       // ... and no farther across its line than r - this
   double stall_backoff_m = 0.004;      // reverse this far out of a stall before the next move
   double stall_travel_m = 0.004;       // odometry travel over which a stall is judged
   double stuck_s = 40.0;               // no new coverage this long: give the current goal up

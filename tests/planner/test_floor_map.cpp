@@ -29,6 +29,19 @@ TEST(FloorMap, ObstacleBlocksTheCentreWithinItsRadius) {
   EXPECT_FALSE(m.open_floor(m.col(0.2), m.row(0.2)));
 }
 
+TEST(FloorMap, ObstacleWithinCanLeaveOutAWallBeside) {
+  // A move along y slides past the cells of a wall beside it; a corner nearer its line stops it.
+  FloorMap m(0.0, 0.0, 0.005, 0.5, 0.025);
+  const int wall = m.col(0.1);
+  for (int j = m.row(0.1); j <= m.row(0.3); ++j) m.mark_obstacle(m.x_of(wall), m.y_of(j));
+  const double x = m.x_of(wall) + 0.023;
+  EXPECT_TRUE(m.obstacle_within(x, 0.2, 0.0235));
+  EXPECT_FALSE(m.obstacle_within(x, 0.2, 0.0235, 0.0225));
+  m.mark_obstacle(m.x_of(wall) + 0.005, 0.25);
+  EXPECT_FALSE(m.obstacle_within(x, 0.2, 0.0235, 0.0225));
+  EXPECT_TRUE(m.obstacle_within(x, 0.24, 0.0235, 0.0225));
+}
+
 TEST(FloorMap, OpenFloorAlongRowsEndsAtAWall) {
   // Cells beyond a wall were never seen and never swept: they are no floor to count on.
   FloorMap m(0.0, 0.0, 0.005, 0.5, 0.02);

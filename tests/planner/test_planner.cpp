@@ -80,8 +80,8 @@ TEST_P(WorldRun, DefaultNoise) {
 }
 
 // Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.36, 1.063;
-// 98.27, 1.109. One block 99.23, 1.079; 98.14, 1.184. Paper tray 98.20, 1.209; 96.80, 1.224.
-// Five blocks 98.51, 1.374; 96.50, 1.443. The ideal obstacle runs' E moves either way with the
+// 98.27, 1.109. One block 99.23, 1.079; 98.14, 1.184. Paper tray 98.20, 1.209; 96.83, 1.223.
+// Five blocks 98.51, 1.374; 96.73, 1.478. The ideal obstacle runs' E moves either way with the
 // travel order, which a small change in the heading fixes reshuffles. One block is held to the
 // issue's targets with ideal sensing (99 % and 1.12), and to its E target with noise.
 INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
