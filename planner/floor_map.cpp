@@ -110,12 +110,13 @@ int FloorMap::open_in_box(double x0_m, double x1_m, double y0_m, double y1_m,
   return n;
 }
 
-int FloorMap::open_runs(int across0, int across1, int from, int to, bool along_y) const {
+int FloorMap::open_runs(int across0, int across1, int from, int to, bool along_y, int swept) const {
   // Open cells of each line (a column when along_y, else a row) from `from` towards `to`,
-  // up to its first obstacle cell.
+  // up to its first obstacle cell; with swept >= 0, only lines covered at that index.
   const int step = to >= from ? 1 : -1;
   int n = 0;
   for (int c = across0; c <= across1; ++c) {
+    if (swept >= 0 && !has(along_y ? c : swept, along_y ? swept : c, kCovered)) continue;
     for (int k = from;; k += step) {
       const int i = along_y ? c : k, j = along_y ? k : c;
       if (has(i, j, kObstacle)) break;
@@ -126,10 +127,12 @@ int FloorMap::open_runs(int across0, int across1, int from, int to, bool along_y
   return n;
 }
 
-int FloorMap::open_beyond(double x0_m, double x1_m, double y_from_m, double y_to_m) const {
+int FloorMap::open_beyond(double x0_m, double x1_m, double y_from_m, double y_to_m,
+                          std::optional<double> swept_y_m) const {
   const int i0 = std::max(0, col(std::min(x0_m, x1_m))),
             i1 = std::min(n_ - 1, col(std::max(x0_m, x1_m)));
-  return open_runs(i0, i1, row(y_from_m), row(y_to_m), true);
+  const int swept = swept_y_m ? std::clamp(row(*swept_y_m), 0, n_ - 1) : -1;
+  return open_runs(i0, i1, row(y_from_m), row(y_to_m), true, swept);
 }
 
 int FloorMap::open_beyond_x(double x_from_m, double x_to_m, double y0_m, double y1_m) const {

@@ -12,6 +12,7 @@
 // (an obstacle cell lies within one radius and a margin). Plain value type, thread-bound.
 
 #include <cstdint>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -58,7 +59,9 @@ class FloorMap {
   // Open floor cells of the columns between x0 and x1, counted from y_from towards y_to and
   // stopping in each column at the first obstacle cell (what lies behind it is not floor to
   // count on). Unknown cells count: they may be floor.
-  int open_beyond(double x0_m, double x1_m, double y_from_m, double y_to_m) const;
+  // With swept_y_m, only the columns whose cell at that y is covered count.
+  int open_beyond(double x0_m, double x1_m, double y_from_m, double y_to_m,
+                  std::optional<double> swept_y_m = std::nullopt) const;
   // The same along rows: open floor cells of the rows between y0 and y1, counted from x_from
   // towards x_to, stopping in each row at the first obstacle cell.
   int open_beyond_x(double x_from_m, double x_to_m, double y0_m, double y1_m) const;
@@ -79,7 +82,7 @@ class FloorMap {
   std::vector<std::uint8_t> cells_;
   std::vector<std::pair<int, int>> cleared_;  // obstacle cells swept in this call
   void rebuild_blocked_near();
-  int open_runs(int across0, int across1, int from, int to, bool along_y) const;
+  int open_runs(int across0, int across1, int from, int to, bool along_y, int swept = -1) const;
 };
 
 }  // namespace coverd::planner

@@ -107,9 +107,35 @@ void Planner::add_angle_sample(FrontFit& fit, double phi, double lateral, int a,
   fit.sbelief += w * belief;
 }
 
+bool Planner::wall_behind_spans(int dir) const {
+  // The rear fit needs a wall across both rear beams, with a margin: the corner of a face the
+  // shift went along, in one beam and not the other, reads as an angle (7 degrees off, on a
+  // block touching the side wall) and bends the whole strip.
+  const FloorMap& m = *map_;
+  const double reach = std::max(std::abs(p_.ir_sensors[6].y_m), std::abs(p_.ir_sensors[7].y_m)) +
+                       p_.rear_span_margin_m;
+  for (const double s : {-reach, reach}) {
+    bool found = false;
+    for (int out = 0; out < 2 && !found; ++out) {
+      const int j = m.row(y_ + s + (s > 0.0 ? out : -out) * m.cell());
+      for (double d = p_.radius_m - m.cell(); d <= p_.radius_m + 0.03 && !found; d += m.cell())
+        found = m.has(m.col(x_ - dir * d), j, FloorMap::kObstacle);
+    }
+    if (!found) return false;
+  }
+  return true;
+}
+
 void Planner::finish_rear_fit() {
   const FrontFit& f = rear_fit_.fit;
-  if (f.n >= 4) apply_heading_fix((f.sphi - f.sbelief) / f.sw, 1.0 / f.sw);
+  if (f.n >= 4) {
+    // A U-turn puts the heading off by its turn-scale error only: an angle far beyond what the
+    // heading's uncertainty allows is an obstacle's corner in one rear beam, not the wall.
+    const double error = (f.sphi - f.sbelief) / f.sw, variance = 1.0 / f.sw;
+    const bool implausible = error * error > 9.0 * (heading_cov_[0] + variance) &&
+                             std::abs(error) > p_.rear_max_error_rad;
+    if (!implausible) apply_heading_fix(error, variance);
+  }
   rear_fit_ = {};
 }
 

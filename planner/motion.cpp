@@ -84,6 +84,28 @@ double Planner::gap_ahead() const {
   return gap;
 }
 
+bool Planner::blind_contact() const {
+  // An obstacle cell the map knows (from an earlier pass), ahead and to a side between the
+  // front and the diagonal beams where no beam looks, that the believed disc reaches: the body
+  // is on a corner the IR cannot see. Driving on, the wheels slip and the body slides round
+  // it while the odometry counts on (ideal five blocks: 14 mm of error at one corner, 28 mm
+  // by the end of the run).
+  const FloorMap& m = *map_;
+  const double r = p_.radius_m - p_.blind_contact_m;
+  const double c = std::cos(th_), s = std::sin(th_);
+  for (int j = m.row(y_ - r); j <= m.row(y_ + r); ++j)
+    for (int i = m.col(x_ - r); i <= m.col(x_ + r); ++i) {
+      if (!m.has(i, j, FloorMap::kObstacle)) continue;
+      const double dx = m.x_of(i) - x_, dy = m.y_of(j) - y_;
+      if (dx * dx + dy * dy > r * r) continue;
+      const double ahead = dx * c + dy * s, across = std::abs(-dx * s + dy * c);
+      if (ahead <= 0.0) continue;
+      const double bearing = std::atan2(across, ahead);
+      if (bearing >= deg(p_.blind_from_deg) && bearing <= deg(p_.blind_to_deg)) return true;
+    }
+  return false;
+}
+
 double Planner::side_wall_offset(int sensor) const {
   const double d = ir_distance(sensor);
   if (d >= kNone) return kNone;
@@ -145,6 +167,9 @@ WheelSpeeds Planner::rotate(double err) {
 }
 
 void Planner::sense() {
+  // Before the disc sweeps the map (it clears the obstacle cells it covers, taken for misplaced
+  // reflections). Where the beams see something near ahead, they stop the move themselves.
+  blind_contact_ = gap_ahead() > p_.blind_seen_m && blind_contact();
   covered_cells_ += map_->cover_disc(x_, y_, cover_r_);
   map_->mark_visited(x_, y_);
   const double c = std::cos(th_), s = std::sin(th_);
@@ -307,7 +332,7 @@ WheelSpeeds Planner::run(Action& a) {
       const double e = wrap(a.heading - th_);
       if (std::abs(e) > 0.2) return rotate(e);
       const double gap = gap_ahead();
-      if (gap <= stop_gap() || stalled()) {
+      if (gap <= stop_gap() || stalled() || blind_contact_) {
         outcome_ = Outcome::Blocked;
         return {};
       }
@@ -377,7 +402,7 @@ WheelSpeeds Planner::run(Action& a) {
       }
       a.aligned = true;
       const double gap = gap_ahead();
-      if (gap <= stop_gap() || stalled()) {
+      if (gap <= stop_gap() || stalled() || blind_contact_) {
         outcome_ = Outcome::Blocked;
         return {};
       }

@@ -94,7 +94,8 @@ WheelSpeeds Planner::step(const Readings& in) {
       finish_hug_fit(k);
     }
     reset_heading_fits();
-    rear_fit_.open = finished.kind == Kind::Shift;  // the next strip leaves the wall behind
+    // The next strip leaves the wall behind, if it spans the rear beams.
+    rear_fit_.open = finished.kind == Kind::Shift && wall_behind_spans(finished.next_dir);
   }
   finish(finished, outcome);
   return w;
@@ -196,7 +197,9 @@ void Planner::after_strip(int dir) {
     const double y_next = y_ + v * spacing_;
     const double x_a = x_ + dir * cover_r_, x_b = x_ - dir * 0.08;
     const double y_a = y_ + v * (cover_r_ + 0.5 * m.cell()), y_b = y_next + v * cover_r_;
-    const int open = m.open_beyond(x_a, x_b, y_a, y_b);
+    // Only beside where this strip swept: beside an obstacle's face the next band lies inside
+    // the obstacle (never seen, so not known as obstacle) and is not floor.
+    const int open = m.open_beyond(x_a, x_b, y_a, y_b, y_);
     const double box_cells = std::abs((x_a - x_b) * (y_b - y_a)) / (m.cell() * m.cell());
     if (open < std::max(6.0, (v == vdir_ ? 0.1 : 0.25) * box_cells)) continue;
     vdir_ = v;

@@ -65,6 +65,8 @@ struct PlannerParams {
   double hug_place_m = 0.02;           // the hugged wall's place is averaged over this travel
   double hug_y_gain = 0.1;             // then the believed y moves this share to it each cycle
   double heading_baseline_m = 0.04;    // a side wall's fit spans this much travel
+  double rear_span_margin_m = 0.006;   // the wall behind reaches this far past the rear beams
+  double rear_max_error_rad = 0.03;    // a rear fit beyond this and 3 sigmas is no wall
   double heading_steady_rad = 0.02;    // a side fit needs the heading this steady
   double heading_residual_m = 0.0008;  // rms off the fitted line: more is no straight wall
   // The heading's uncertainty grows as the robot drives and turns (encoder noise and wheel
@@ -84,6 +86,10 @@ struct PlannerParams {
   double max_turn_scale = 0.05;        // turns 5 % off at most
   double shift_check_slack_m = 0.003;  // a shift stops short of obstacle cells within r - this
   double shift_beside_m = 0.004;       // ... and no farther across its line than r - this
+  double blind_contact_m = 0.0005;     // a known obstacle cell this far inside the disc, at a
+  double blind_from_deg = 12.0;        // bearing from the heading between these (no beam looks
+  double blind_to_deg = 35.0;          // there), stops a move
+  double blind_seen_m = 0.005;         // ... unless the beams see something this near ahead
   double stall_backoff_m = 0.004;      // reverse this far out of a stall before the next move
   double stall_travel_m = 0.004;       // odometry travel over which a stall is judged
   double stuck_s = 40.0;               // no new coverage this long: give the current goal up
@@ -184,6 +190,7 @@ class Planner {
   // Sensing (motion.cpp).
   double ir_distance(int sensor) const;       // metres from the sensor, or a large value
   double gap_ahead() const;                   // free travel of the disc straight ahead
+  bool blind_contact() const;                 // on a known corner between the beams
   double side_clearance(int sign) const;      // wall distance from the centre towards +-y
   double side_wall_offset(int sensor) const;  // lateral distance of what sensor 0 or 5 sees
   double wall_push() const;
@@ -195,6 +202,7 @@ class Planner {
   void finish_side_fit(std::size_t k);
   void finish_front_fit(double strip_length);
   void finish_rear_fit();
+  bool wall_behind_spans(int dir) const;        // obstacle cells behind a strip along dir, across
   void predict_heading(double ds, double dth);  // the filter's covariance, one odometry step
   void apply_heading_fix(double error, double variance);
   double ir_sigma(int sensor) const;  // sigma (m) of ir_distance() at the current reading
@@ -261,6 +269,7 @@ class Planner {
     std::array<double, 4> d;  // sensors 1..4
   };
   std::vector<Sample> history_;  // recent poses while driving forwards, for stalls
+  bool blind_contact_ = false;   // this cycle, before the disc swept the map
   int stalls_ = 0;
   bool stalled_ = false;  // the action just ended on a stall
   // IR noise, measured (motion.cpp): second differences of steady readings.

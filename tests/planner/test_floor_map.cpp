@@ -83,6 +83,19 @@ TEST(FloorMap, OpenBeyondStopsAtTheFirstObstacle) {
   EXPECT_LT(m.open_beyond(0.1, 0.1, 0.1, 0.2), all / 2 + 2);
 }
 
+TEST(FloorMap, OpenBeyondCanCountOnlyBesideWhereTheRobotSwept) {
+  // Beside an obstacle's face the next band lies inside it, never seen: it is no floor.
+  FloorMap m(0.0, 0.0, 0.005, 0.5, 0.025);
+  for (double x = 0.15; x <= 0.25; x += 0.005) m.cover_disc(x, 0.1, 0.026);
+  const int all = m.open_beyond(0.05, 0.25, 0.13, 0.18);
+  const int beside = m.open_beyond(0.05, 0.25, 0.13, 0.18, 0.1);
+  int first = m.col(0.05);  // the first column the discs swept at y 0.1
+  while (!m.has(first, m.row(0.1), FloorMap::kCovered)) ++first;
+  EXPECT_GT(first, m.col(0.05) + 5);
+  EXPECT_LT(beside, all);
+  EXPECT_EQ(beside, m.open_beyond(m.x_of(first), 0.25, 0.13, 0.18));
+}
+
 TEST(FloorMap, OutsideIsObstacleAndBlocked) {
   FloorMap m(0.0, 0.0, 0.005, 0.1, 0.025);
   EXPECT_TRUE(m.has(-1, 0, FloorMap::kObstacle));

@@ -157,6 +157,15 @@ config::World pentagon() {
   return w;
 }
 
+// 6. A block leaving a column 8 cm wide (the robot is 5.3 cm) beside the right wall: the zigzag
+// there has strips of under 3 cm between shifts, and the floor beside it inside the block was
+// never seen.
+config::World narrow_column() {
+  config::World w = empty_tray("narrow-column");
+  w.obstacles = {rect(0.55, 0.30, 0.12, 0.10)};
+  return w;
+}
+
 config::World diamond() {  // a 14 cm square turned by 45 degrees
   config::World w = empty_tray("diamond");
   w.obstacles = {regular(0.42, 0.38, 0.10, 4, 0.0)};
@@ -219,6 +228,7 @@ struct LayoutCase {
   // higher (near-complete coverage, cf. the 99 % / 97 % floors test_planner.cpp sets for the
   // worlds/ files): these floors catch regressions, they do not certify the targets.
   double min_c_reachable;
+  double max_e;  // today's E and a margin: a planner that dithers in a corner shows here
 };
 
 // gtest prints a parameter in CTest names and failure messages: the name, not its bytes.
@@ -263,6 +273,7 @@ TEST_P(LayoutRun, TerminatesCoversAndDoesNotCollide) {
   EXPECT_LT(s.sim_s, o.budget_s);
   EXPECT_GE(s.c_reachable_true, c.min_c_reachable);
   EXPECT_LE(s.collisions, 20);
+  EXPECT_LE(s.e, c.max_e);
   // A sanity bound on speed (the paper tray's target is 1 s, coverd sim prints it), not kept
   // under a sanitizer: there the run's wall time is the instrumentation's and the machine's.
   if (!testing::kSanitized) {
@@ -270,22 +281,25 @@ TEST_P(LayoutRun, TerminatesCoversAndDoesNotCollide) {
   }
 }
 
-// Measured with the planner of the noise-weighted heading fixes (seed 1): C_reachable %, E,
-// collisions, sim s. Most of the missed floor is thin strips along walls and obstacle sides. The
-// floors are a few points below; issue 3's targets are higher.
+// Measured at the stop of 2026-12-17 (seed 1): C_reachable %, E, collisions, sim s. Most of the
+// missed floor is thin strips along walls and obstacle sides. The C floors are a few points
+// below, the E bounds 0.1 above; issue 3's targets are higher. narrow_column's bound is tighter:
+// before the zigzag counted only the floor beside where it swept, it shifted up and down in the
+// column for a minute (E 1.226, 384 s).
 const LayoutCase kCases[] = {
-    {"random_blocks_3", random_blocks_3, true, 93.0},           // 98.38  1.611  6  701
-    {"random_blocks_7", random_blocks_7, true, 93.0},           // 98.13  1.261  1  400
-    {"random_blocks_11", random_blocks_11, true, 93.0},         // 98.65  1.260  3  379
-    {"random_blocks_7_noisy", random_blocks_7, false, 90.0},    // 96.08  1.352  7  439
-    {"wall_blocks", wall_blocks, true, 95.0},                   // 98.66  1.383  2  439
-    {"two_rooms_middle", two_rooms_middle, true, 95.0},         // 99.33  1.225  1  317
-    {"two_rooms_middle_noisy", two_rooms_middle, false, 90.0},  // 96.86  1.265  5  320
-    {"two_rooms_right", two_rooms_right, true, 95.0},           // 99.42  1.272  1  313
-    {"narrow_gap", narrow_gap, true, 95.0},                     // 98.54  1.282  2  336
-    {"pentagon", pentagon, true, 95.0},                         // 96.88  1.250  2  361
-    {"diamond", diamond, true, 93.0},                           // 98.36  1.238  4  382
-    {"diamond_noisy", diamond, false, 90.0},                    // 97.71  1.258  6  364
+    {"random_blocks_3", random_blocks_3, true, 93.0, 1.44},           // 97.32  1.338  3  431
+    {"random_blocks_7", random_blocks_7, true, 93.0, 1.34},           // 97.97  1.241  1  393
+    {"random_blocks_11", random_blocks_11, true, 93.0, 1.34},         // 98.08  1.240  3  354
+    {"random_blocks_7_noisy", random_blocks_7, false, 90.0, 1.30},    // 94.82  1.203 11  365
+    {"wall_blocks", wall_blocks, true, 95.0, 1.46},                   // 98.70  1.355  1  396
+    {"two_rooms_middle", two_rooms_middle, true, 95.0, 1.28},         // 99.36  1.184  1  287
+    {"two_rooms_middle_noisy", two_rooms_middle, false, 90.0, 1.31},  // 96.96  1.210  3  283
+    {"two_rooms_right", two_rooms_right, true, 95.0, 1.38},           // 99.21  1.276  1  337
+    {"narrow_gap", narrow_gap, true, 95.0, 1.33},                     // 99.26  1.232  1  317
+    {"narrow_column", narrow_column, true, 95.0, 1.20},               // 99.31  1.161  0  279
+    {"pentagon", pentagon, true, 95.0, 1.31},                         // 97.83  1.208  4  351
+    {"diamond", diamond, true, 93.0, 1.33},                           // 98.18  1.232  3  348
+    {"diamond_noisy", diamond, false, 90.0, 1.35},                    // 97.60  1.250  4  363
 };
 
 INSTANTIATE_TEST_SUITE_P(Layouts, LayoutRun, ::testing::ValuesIn(kCases),
