@@ -214,4 +214,18 @@ bool contains(const Polygon& polygon, const Eigen::Vector2d& p) {
   return in;
 }
 
+nlohmann::json world_json(const World& w) {
+  nlohmann::json obstacles = nlohmann::json::array();
+  for (const Polygon& poly : w.obstacles) {
+    nlohmann::json points = nlohmann::json::array();
+    for (const Eigen::Vector2d& p : poly) points.push_back({p.x(), p.y()});
+    obstacles.push_back({{"polygon", points}});
+  }
+  return {
+      {"name", w.name},
+      {"arena", {{"width_m", w.width_m}, {"height_m", w.height_m}}},
+      {"obstacles", obstacles},
+      {"start", {{"x_m", w.start.x_m}, {"y_m", w.start.y_m}, {"theta_deg", w.start.theta_deg}}}};
+}
+
 }  // namespace coverd::config

@@ -36,6 +36,8 @@ World parse_world(const nlohmann::json& doc, const std::string& source);
 // Read, parse and validate a world file. Throws InputError (unreadable file, bad JSON with its
 // line and column, or a validation failure).
 World load_world(const std::filesystem::path& path);
+// The world as a world file's JSON (obstacles as polygons): parse_world reads it back.
+nlohmann::json world_json(const World& world);
 
 // Whether p lies inside the polygon (crossing number; points on an edge may fall either way).
 bool contains(const Polygon& polygon, const Eigen::Vector2d& p);

@@ -121,15 +121,18 @@ int run_bench(int argc, char** argv) {
   const std::string what = argc > 1 ? argv[1] : "";
   if (what == "link") return bench_link(argc - 1, argv + 1);
   if (what == "camera") return run_camera_bench(argc - 1, argv + 1);
+  if (what == "planner") return run_planner_bench(argc - 1, argv + 1);
   if (what == "--help" || what == "-h") {
-    std::cout << "Usage: coverd bench link|camera [options]\n\nBenchmarks: 'coverd bench link "
-                 "--help' for the robot link, 'coverd bench camera --help' for the coverage "
-                 "map.\n";
+    std::cout << "Usage: coverd bench link|camera|planner [options]\n\nBenchmarks: 'coverd "
+                 "bench link --help' for the robot link, 'coverd bench camera --help' for the "
+                 "coverage map, 'coverd bench planner --help' for the planner on made-up "
+                 "layouts.\n";
     return cli::kOk;
   }
   return cli::usage_error(
-      "bench", what.empty() ? "which benchmark? expected: link or camera"
-                            : "unknown benchmark '" + what + "'; expected: link or camera");
+      "bench", what.empty()
+                   ? "which benchmark? expected: link, camera or planner"
+                   : "unknown benchmark '" + what + "'; expected: link, camera or planner");
 }
 
 }  // namespace coverd::daemon

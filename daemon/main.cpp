@@ -22,6 +22,8 @@ constexpr const char* kHelp =
     "  drive        check a robot link: connect, drive a small square on odometry, stop\n"
     "  bench link   control-cycle rate over the robot link next to the line's limit\n"
     "  bench camera the live coverage-map update's cost per frame, next to plain OpenCV\n"
+    "  bench planner\n"
+    "               the planner on tray layouts made up from seeds: C and E, ideal and noisy\n"
     "  measure      the paper's camera coverage C of a recorded video (section 3)\n"
     "  metrics      the paper's equations (8) and (9) on given figures: C, D_m, E\n"
     "  sim          one coverage run, planner and physics in one process, true coverage\n"

@@ -50,20 +50,6 @@ void check_world(const World& w) {
   for (const Polygon& poly : w.obstacles) check_obstacle(poly);
 }
 
-json world_json(const World& w) {
-  json obstacles = json::array();
-  for (const Polygon& poly : w.obstacles) {
-    json points = json::array();
-    for (const Eigen::Vector2d& p : poly) points.push_back({p.x(), p.y()});
-    obstacles.push_back({{"polygon", points}});
-  }
-  return {
-      {"name", w.name},
-      {"arena", {{"width_m", w.width_m}, {"height_m", w.height_m}}},
-      {"obstacles", obstacles},
-      {"start", {{"x_m", w.start.x_m}, {"y_m", w.start.y_m}, {"theta_deg", w.start.theta_deg}}}};
-}
-
 void check_round_trip(const World& w) {
   const json written = world_json(w);
   try {

@@ -66,6 +66,32 @@ TEST(CoverdTools, BenchLinkPrintsItsFiguresAsJson) {
   EXPECT_LT(j["cycle_hz"].get<double>(), j["line_limit_hz"].get<double>() * 1.02);
 }
 
+TEST(CoverdTools, BenchPlannerRunsMadeUpLayoutsAndSavesThem) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("coverd-bench-planner-" + std::to_string(::getpid()));
+  auto r = testing::run({kCoverd, "bench", "planner", "--layouts", "2", "--first", "5", "--seeds",
+                         "1", "--jobs", "2", "--save-worlds", dir.string(), "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["layouts"].size(), 2U);
+  EXPECT_EQ(j["layouts"][0]["name"], "generated-5");
+  EXPECT_EQ(j["layouts"][1]["runs"].size(), 2U);  // ideal and seed 1
+  EXPECT_EQ(j["ideal"]["runs"], 2);
+  EXPECT_EQ(j["noisy"]["runs"], 2);
+  EXPECT_GT(j["ideal"]["C_reachable_mean"].get<double>(), 80.0);
+  EXPECT_GT(j["noisy"]["E_mean"].get<double>(), 1.0);
+  EXPECT_EQ(j["noisy"]["unfinished"], 0);
+  // The saved layout is the one that ran: coverd sim reads it and gives the same figures.
+  auto sim = testing::run(
+      {kCoverd, "sim", "--world", (dir / "generated-6.json").string(), "--ideal", "--json"});
+  ASSERT_EQ(sim.code, 0) << sim.err;
+  const auto one = nlohmann::json::parse(sim.out);
+  EXPECT_DOUBLE_EQ(one["E"].get<double>(), j["layouts"][1]["runs"][0]["E"].get<double>());
+  std::filesystem::remove_all(dir);
+  EXPECT_EQ(testing::run({kCoverd, "bench", "planner", "--layouts", "0"}).code, 2);
+  EXPECT_EQ(testing::run({kCoverd, "bench", "planner", "--jobs", "x"}).code, 2);
+}
+
 }  // namespace
 }  // namespace coverd
 
