@@ -79,6 +79,13 @@ void FloorMap::mark_visited(double x_m, double y_m) {
   if (inside(i, j)) cells_[index(i, j)] |= kVisited;
 }
 
+void FloorMap::forget_visited(double x_m, double y_m, double radius_m) {
+  for (int j = row(y_m - radius_m); j <= row(y_m + radius_m); ++j)
+    for (int i = col(x_m - radius_m); i <= col(x_m + radius_m); ++i)
+      if (inside(i, j) && std::hypot(x_of(i) - x_m, y_of(j) - y_m) <= radius_m)
+        cells_[index(i, j)] &= static_cast<std::uint8_t>(~kVisited);
+}
+
 void FloorMap::mark_obstacle(double x_m, double y_m) {
   const int i = col(x_m), j = row(y_m);
   if (!inside(i, j) || (cells_[index(i, j)] & kObstacle)) return;

@@ -44,6 +44,8 @@ class FloorMap {
   int cover_disc(double x_m, double y_m, double radius_m);
   void mark_obstacle(double x_m, double y_m);
   void mark_visited(double x_m, double y_m);
+  // Clears Visited within radius_m of (x, y).
+  void forget_visited(double x_m, double y_m, double radius_m);
   // An IR beam from (x0, y0) that crossed free floor up to (x1, y1).
   void mark_seen(double x0_m, double y0_m, double x1_m, double y1_m);
   void abandon(int i, int j) {

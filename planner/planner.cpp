@@ -150,8 +150,14 @@ void Planner::finish(const Action& a, Outcome outcome) {
     }
     case Kind::Goto:
       if (outcome == Outcome::Blocked) {
-        queue_.clear();  // replan around what stopped it
+        // Replan around what stopped it. Where the centre has been counts as passable however
+        // near an obstacle; ahead of here that no longer holds (the pose may have drifted since:
+        // with 10 mm of error a passage 14 mm wider than the robot is shut), so the next plan
+        // keeps clear of what the map now holds there.
+        queue_.clear();
         ++failed_plans_;
+        map_->forget_visited(x_ + std::cos(th_) * p_.radius_m, y_ + std::sin(th_) * p_.radius_m,
+                             p_.radius_m);
       }
       return;
     default:

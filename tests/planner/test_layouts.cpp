@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "config/random_world.hpp"
 #include "config/world.hpp"
 #include "daemon/sim_run.hpp"
 #include "support/sanitizers.hpp"
@@ -166,6 +167,14 @@ config::World narrow_column() {
   return w;
 }
 
+// 7. A layout of coverd bench planner's (config::random_tray, seed 162): six blocks, two of them
+// against the left wall, a passage 6.7 cm wide between one of them and a block beside. With
+// 10 mm of pose error the robot no longer fits through where it came; replanning through it
+// again and again gave up the whole upper third (C 64 %).
+config::World generated_162() {
+  return config::random_tray(162);
+}
+
 config::World diamond() {  // a 14 cm square turned by 45 degrees
   config::World w = empty_tray("diamond");
   w.obstacles = {regular(0.42, 0.38, 0.10, 4, 0.0)};
@@ -297,6 +306,7 @@ const LayoutCase kCases[] = {
     {"two_rooms_right", two_rooms_right, true, 95.0, 1.38},           // 99.21  1.276  1  337
     {"narrow_gap", narrow_gap, true, 95.0, 1.33},                     // 99.26  1.232  1  317
     {"narrow_column", narrow_column, true, 95.0, 1.20},               // 99.31  1.161  0  279
+    {"generated_162", generated_162, true, 93.0, 1.57},               // 97.83  1.469  5  481
     {"pentagon", pentagon, true, 95.0, 1.31},                         // 97.83  1.208  4  351
     {"diamond", diamond, true, 93.0, 1.33},                           // 98.18  1.232  3  348
     {"diamond_noisy", diamond, false, 90.0, 1.35},                    // 97.60  1.250  4  363
