@@ -139,11 +139,7 @@ int run_planner_bench(int argc, char** argv) {
       SimOptions o;
       o.world = worlds[task.layout];
       o.seed = task.seed == 0 ? 1 : task.seed;
-      o.model.odometry_noise = 0.005;  // coverd sim's default noise; its --ideal without
-      if (task.seed == 0) {
-        o.model.ir_noise = 0.0;
-        o.model.odometry_noise = 0.0;
-      }
+      o.model = sim_noise(task.seed == 0);
       try {
         task.result = run_simulation(o);
       } catch (const std::exception& e) {

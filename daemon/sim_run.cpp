@@ -20,6 +20,13 @@ planner::PlannerParams planner_params(const config::RobotParams& robot) {
   return p;
 }
 
+emu::EmulatorParams sim_noise(bool ideal) {
+  emu::EmulatorParams p;
+  p.odometry_noise = ideal ? 0.0 : 0.005;
+  if (ideal) p.ir_noise = 0.0;
+  return p;
+}
+
 SimSummary run_simulation(const SimOptions& o) {
   const auto wall0 = std::chrono::steady_clock::now();
   emu::SimRobot robot(o.world, o.robot, o.model, o.seed);

@@ -48,4 +48,8 @@ struct SimSummary {
 planner::PlannerParams planner_params(const config::RobotParams& robot);
 SimSummary run_simulation(const SimOptions& options);
 
+// coverd sim's noise: the emulator's IR noise and 0.5 % encoder noise (wheel sizes, slip), or
+// none at all with ideal sensing (--ideal).
+emu::EmulatorParams sim_noise(bool ideal);
+
 }  // namespace coverd::daemon

@@ -117,11 +117,7 @@ int run_sim(int argc, char** argv) {
   }
   options.seed = seed;
   options.budget_s = budget_s;
-  options.model.odometry_noise = 0.005;
-  if (vm.count("ideal")) {
-    options.model.ir_noise = 0.0;
-    options.model.odometry_noise = 0.0;
-  }
+  options.model = sim_noise(vm.count("ideal") > 0);
   std::unique_ptr<emu::TraceWriter> trace;
   std::vector<Eigen::Vector2d> path_m;  // the true centre, for map.png
   try {

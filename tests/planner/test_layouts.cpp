@@ -269,8 +269,7 @@ TEST_P(LayoutRun, TerminatesCoversAndDoesNotCollide) {
   o.world = c.make();
   o.seed = 1;
   o.budget_s = 3000.0;
-  o.model.ir_noise = c.ideal ? 0.0 : 0.03;
-  o.model.odometry_noise = c.ideal ? 0.0 : 0.005;
+  o.model = sim_noise(c.ideal);
   const SimSummary s = run_simulation(o);
   std::printf(
       "%-18s %-5s obstacles %zu: finished %d C_true %.2f %% C_reachable %.2f %% E %.3f "

@@ -25,8 +25,7 @@ SimSummary run(const char* world, bool ideal, unsigned seed) {
   o.world = config::load_world(path(world));
   o.seed = seed;
   o.budget_s = 2000.0;
-  o.model.odometry_noise = ideal ? 0.0 : 0.005;  // coverd sim's default noise
-  o.model.ir_noise = ideal ? 0.0 : 0.03;
+  o.model = sim_noise(ideal);
   const SimSummary s = run_simulation(o);
   std::printf(
       "%-12s %-5s seed %u: C_reachable %.2f %% (target %s) E %.3f (target %s) sim %.0f s "
