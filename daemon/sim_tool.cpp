@@ -37,7 +37,8 @@ constexpr const char* kUsage =
     "trace.jsonl (the true pose every cycle) and map.png, the true coverage map: one pixel a\n"
     "1 mm cell, world y up, floor covered once (green) or twice or more (dark green), reachable\n"
     "floor missed (red), floor the robot cannot reach (grey), obstacles (dark blue), the true\n"
-    "centre path (white), and C_true and C_reachable in a caption.";
+    "centre path (white), and C_true and C_reachable in a caption. They replace an earlier\n"
+    "run's files in DIR.";
 
 nlohmann::json to_json(const SimSummary& s) {
   auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
@@ -123,7 +124,9 @@ int run_sim(int argc, char** argv) {
   try {
     if (!out_dir.empty()) {
       fs::create_directories(out_dir);
-      trace = std::make_unique<emu::TraceWriter>(fs::path(out_dir) / "trace.jsonl");
+      // One run's record: its summary and map replace an earlier run's, and so does the trace.
+      trace = std::make_unique<emu::TraceWriter>(fs::path(out_dir) / "trace.jsonl",
+                                                 emu::TraceWriter::Open::Truncate);
       path_m.emplace_back(options.world.start.x_m, options.world.start.y_m);
       options.on_cycle = [&](const emu::SimRobot& robot) {
         trace->write(robot);

@@ -18,8 +18,8 @@ std::string trace_record(const SimRobot& robot) {
   return std::string(line, static_cast<std::size_t>(n));
 }
 
-TraceWriter::TraceWriter(const std::filesystem::path& path)
-    : file_(std::fopen(path.c_str(), "a")), path_(path.string()) {
+TraceWriter::TraceWriter(const std::filesystem::path& path, Open how)
+    : file_(std::fopen(path.c_str(), how == Open::Append ? "a" : "w")), path_(path.string()) {
   if (!file_) throw std::system_error(errno, std::system_category(), "cannot open " + path_);
 }
 

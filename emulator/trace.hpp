@@ -12,8 +12,10 @@ namespace coverd::emu {
 
 class TraceWriter {
  public:
-  // Appends to `path`; throws std::system_error naming the file when it cannot be opened.
-  explicit TraceWriter(const std::filesystem::path& path);
+  enum class Open { Append, Truncate };
+  // Appends to `path` (or starts it afresh); throws std::system_error naming the file when it
+  // cannot be opened.
+  explicit TraceWriter(const std::filesystem::path& path, Open how = Open::Append);
   ~TraceWriter();
   TraceWriter(const TraceWriter&) = delete;
   TraceWriter& operator=(const TraceWriter&) = delete;

@@ -10,6 +10,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "config/world.hpp"
 #include "daemon/sim_map.hpp"
@@ -154,10 +156,22 @@ TEST(CoverdTools, SimRunsAWorldAndWritesItsRecord) {
   EXPECT_NEAR(j["D_m"].get<double>(), 0.5625 / 0.053, 1e-6);
   std::ifstream summary(out / "summary.json");
   EXPECT_EQ(nlohmann::json::parse(summary)["C_true"], j["C_true"]);
-  std::ifstream trace(out / "trace.jsonl");
-  std::string first;
-  ASSERT_TRUE(std::getline(trace, first));
-  EXPECT_TRUE(nlohmann::json::parse(first).contains("theta_deg"));
+  const auto trace_lines = [&out] {
+    std::ifstream trace(out / "trace.jsonl");
+    std::vector<std::string> lines;
+    for (std::string line; std::getline(trace, line);) lines.push_back(line);
+    return lines;
+  };
+  const auto lines = trace_lines();
+  ASSERT_FALSE(lines.empty());
+  EXPECT_TRUE(nlohmann::json::parse(lines.front()).contains("theta_deg"));
+  // A second run into the same folder replaces the record: its trace is not appended to the
+  // first run's.
+  ASSERT_EQ(testing::run({kCoverd, "sim", "--world", COVERD_SOURCE_DIR "/worlds/open-tray.json",
+                          "--ideal", "--out", out.string()})
+                .code,
+            0);
+  EXPECT_EQ(trace_lines().size(), lines.size());
   std::filesystem::remove_all(out);
 }
 
