@@ -37,10 +37,10 @@ constexpr const char* kUsage =
     "6 axis-aligned blocks 5 to 15 cm a side, a quarter of them against a wall, at least 6.5 cm\n"
     "apart (the robot is 5.3 cm), the robot starting in the lower left corner. Each layout runs\n"
     "once with ideal sensing and with the default noise for the noise seeds 1..S. Prints each\n"
-    "run's C_reachable_true (%) and E, the means of the ideal and the noisy runs, the worst run,\n"
-    "and how many runs meet the targets: C >= 99 % and E <= 1.12 ideal, C >= 97 % and\n"
-    "E <= 1.25 with noise. --save-worlds writes the layouts as world files for 'coverd sim'.\n"
-    "Progress goes to stderr.";
+    "run's C_reachable_true (%) and E, the means of the ideal and the noisy runs (and of the\n"
+    "share of the distance spent travelling between zigzags), the worst run, and how many runs\n"
+    "meet the targets: C >= 99 % and E <= 1.12 ideal, C >= 97 % and E <= 1.25 with noise.\n"
+    "--save-worlds writes the layouts as world files for 'coverd sim'. Progress goes to stderr.";
 
 struct Task {
   unsigned layout = 0;  // index into the layouts
@@ -51,6 +51,7 @@ struct Task {
 struct Totals {
   int runs = 0, meeting = 0, unfinished = 0;
   double c_sum = 0.0, e_sum = 0.0;
+  double travel_share_sum = 0.0;  // of the planner's odometry distance, per run
   double worst_c = 1e9;
   std::string worst;
 };
@@ -61,6 +62,9 @@ void add(Totals& t, const Task& task, const std::string& name) {
   ++t.runs;
   t.c_sum += s.c_reachable_true;
   t.e_sum += s.e;
+  const auto& p = s.planner;
+  const double driven = p.strip_m + p.shift_m + p.travel_m + p.other_m;
+  t.travel_share_sum += driven > 0.0 ? p.travel_m / driven : 0.0;
   if (!s.finished) ++t.unfinished;
   if (s.c_reachable_true >= (ideal ? 99.0 : 97.0) && s.e <= (ideal ? 1.12 : 1.25)) ++t.meeting;
   if (s.c_reachable_true < t.worst_c) {
@@ -73,6 +77,7 @@ nlohmann::json to_json(const Totals& t) {
   return {{"runs", t.runs},
           {"C_reachable_mean", t.runs ? t.c_sum / t.runs : 0.0},
           {"E_mean", t.runs ? t.e_sum / t.runs : 0.0},
+          {"travel_share_mean", t.runs ? t.travel_share_sum / t.runs : 0.0},
           {"worst_C_reachable", t.runs ? t.worst_c : 0.0},
           {"worst_run", t.worst},
           {"meeting_targets", t.meeting},
@@ -81,9 +86,11 @@ nlohmann::json to_json(const Totals& t) {
 
 void print(const char* label, const Totals& t, const char* targets) {
   if (t.runs == 0) return;
-  std::printf("%-5s %3d runs: C_reachable %.2f %%, E %.3f; worst C %.2f %% (%s); %d meet %s", label,
-              t.runs, t.c_sum / t.runs, t.e_sum / t.runs, t.worst_c, t.worst.c_str(), t.meeting,
-              targets);
+  std::printf(
+      "%-5s %3d runs: C_reachable %.2f %%, E %.3f, travel %.1f %% of the distance; worst C %.2f %% "
+      "(%s); %d meet %s",
+      label, t.runs, t.c_sum / t.runs, t.e_sum / t.runs, 100 * t.travel_share_sum / t.runs,
+      t.worst_c, t.worst.c_str(), t.meeting, targets);
   if (t.unfinished > 0) std::printf("; %d cut at the budget", t.unfinished);
   std::printf("\n");
 }

@@ -63,7 +63,12 @@ nlohmann::json to_json(const SimSummary& s) {
             {"curvature_rad_per_m", s.planner.curvature},
             {"turn_scale", s.planner.turn_scale},
             {"ir_noise", s.planner.ir_noise},
-            {"spacing_m", s.planner.spacing_m}}}};
+            {"spacing_m", s.planner.spacing_m},
+            {"distance_m",
+             {{"strip", s.planner.strip_m},
+              {"shift", s.planner.shift_m},
+              {"travel", s.planner.travel_m},
+              {"other", s.planner.other_m}}}}}};
 }
 
 // summary.json appears whole or not at all.
@@ -159,6 +164,8 @@ int run_sim(int argc, char** argv) {
     std::printf("C_true %.2f %%, C_reachable_true %.2f %%, repeated %.1f %%\n", s.c_true,
                 s.c_reachable_true, 100 * s.repeated_share);
     std::printf("D_a %.2f m, D_m %.2f m, E %.3f\n", s.d_a_m, s.d_m_m, s.e);
+    std::printf("odometry: strips %.2f m, shifts %.2f m, travel %.2f m, other %.2f m\n",
+                s.planner.strip_m, s.planner.shift_m, s.planner.travel_m, s.planner.other_m);
     std::printf("%zu landmarks, %zu subregions, %d collisions (%d touches)\n",
                 s.planner.landmarks.size(), s.planner.subregions.size(), s.collisions, s.contacts);
   }

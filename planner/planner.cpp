@@ -44,6 +44,7 @@ void Planner::track_pose(const Readings& in) {
   y_ += ds * std::sin(mid);
   th_ = wrap(th_ + dth_true);
   odo_distance_ += std::abs(ds);
+  distance_by_kind_[static_cast<std::size_t>(driving_)] += std::abs(ds);
   predict_heading(ds, dth);
   prev_odo_x_ = in.x_m;
   prev_odo_y_ = in.y_m;
@@ -78,6 +79,7 @@ WheelSpeeds Planner::step(const Readings& in) {
   }
   Action& a = queue_.front();
   const WheelSpeeds w = run(a);
+  driving_ = a.kind;
   if (a.kind == Kind::Strip) watch_sides();
   if (a.kind == Kind::Strip && std::abs(wrap(a.heading - th_)) < 0.2) sample_headings(a.heading);
   if (!outcome_) return w;

@@ -155,6 +155,9 @@ struct Snapshot {
   double curvature = 0.0;   // learnt, rad per metre driven
   double turn_scale = 0.0;  // learnt: turns in place are 1 + this times what odometry says
   double ir_noise = 0.0;    // measured relative IR noise (sigma); the reference until measured
+  // Where the centre's odometry distance went: strips, shifts between them, travel, and the
+  // rest (backing off, turning in place).
+  double strip_m = 0.0, shift_m = 0.0, travel_m = 0.0, other_m = 0.0;
 };
 
 class Planner {
@@ -244,7 +247,9 @@ class Planner {
   double x_ = 0.0, y_ = 0.0, th_ = 0.0;  // corrected pose
   double prev_odo_x_ = 0.0, prev_odo_y_ = 0.0, prev_odo_th_ = 0.0;
   double odo_distance_ = 0.0;
-  std::vector<Action> queue_;  // front is current
+  std::array<double, 5> distance_by_kind_{};  // odo_distance_ by the Kind that drove it
+  Kind driving_ = Kind::Turn;                 // the action behind the last wheel command
+  std::vector<Action> queue_;                 // front is current
   std::optional<Outcome> outcome_;
   Mode mode_ = Mode::Normal;
   bool done_ = false;

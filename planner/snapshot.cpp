@@ -22,6 +22,11 @@ Snapshot Planner::snapshot() const {
   s.curvature = curvature_;
   s.turn_scale = turn_scale_;
   s.ir_noise = ir_noise_ >= 0.0 ? ir_noise_ : p_.gap_noise_ref;
+  const auto by = [this](Kind k) { return distance_by_kind_[static_cast<std::size_t>(k)]; };
+  s.strip_m = by(Kind::Strip);
+  s.shift_m = by(Kind::Shift);
+  s.travel_m = by(Kind::Goto);
+  s.other_m = by(Kind::Turn) + by(Kind::Back);
   if (map_) {
     const double cell2 = map_->cell() * map_->cell();
     s.covered_m2 = covered_cells_ * cell2;

@@ -6,6 +6,7 @@
 // asserted, until they are met (planner/DESIGN.md).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <iterator>
 #include <string>
@@ -44,6 +45,13 @@ void check(const SimSummary& s, double min_reachable, double max_e) {
   EXPECT_FALSE(s.planner.landmarks.empty());
   EXPECT_FALSE(s.planner.subregions.empty());
   for (const auto& sub : s.planner.subregions) EXPECT_GT(sub.strips, 0);
+  // The planner's odometry, by motion, is the path driven (the encoders count on a little
+  // while the wheels slip), and the strips take most of it.
+  const auto& p = s.planner;
+  const double driven = p.strip_m + p.shift_m + p.travel_m + p.other_m;
+  EXPECT_NEAR(driven, s.d_a_m, 0.05 * s.d_a_m);
+  EXPECT_GT(p.strip_m, 0.6 * driven);
+  EXPECT_GE(std::min({p.shift_m, p.travel_m, p.other_m}), 0.0);
 }
 
 struct WorldCase {

@@ -82,6 +82,8 @@ TEST(CoverdTools, BenchPlannerRunsMadeUpLayoutsAndSavesThem) {
   EXPECT_EQ(j["noisy"]["runs"], 2);
   EXPECT_GT(j["ideal"]["C_reachable_mean"].get<double>(), 80.0);
   EXPECT_GT(j["noisy"]["E_mean"].get<double>(), 1.0);
+  EXPECT_GT(j["ideal"]["travel_share_mean"].get<double>(), 0.0);
+  EXPECT_LT(j["ideal"]["travel_share_mean"].get<double>(), 0.5);
   EXPECT_EQ(j["noisy"]["unfinished"], 0);
   // The saved layout is the one that ran: coverd sim reads it and gives the same figures.
   auto sim = testing::run(
@@ -152,6 +154,11 @@ TEST(CoverdTools, SimRunsAWorldAndWritesItsRecord) {
   EXPECT_TRUE(j["finished"].get<bool>());
   EXPECT_GT(j["C_reachable_true"].get<double>(), 90.0);
   EXPECT_LE(j["C_true"].get<double>(), j["C_reachable_true"].get<double>());
+  // Where the distance went: the planner's odometry by motion adds up to the path driven.
+  double driven = 0.0;
+  for (const char* motion : {"strip", "shift", "travel", "other"})
+    driven += j["planner"]["distance_m"][motion].get<double>();
+  EXPECT_NEAR(driven, j["D_a"].get<double>(), 0.02 * j["D_a"].get<double>());
   // D_m of the open tray: 0.5625 m^2 / 0.053 m.
   EXPECT_NEAR(j["D_m"].get<double>(), 0.5625 / 0.053, 1e-6);
   std::ifstream summary(out / "summary.json");
