@@ -104,19 +104,6 @@ void FloorMap::mark_seen(double x0_m, double y0_m, double x1_m, double y1_m) {
   }
 }
 
-int FloorMap::open_in_box(double x0_m, double x1_m, double y0_m, double y1_m,
-                          bool seen_only) const {
-  const int i0 = std::max(0, col(std::min(x0_m, x1_m))),
-            i1 = std::min(n_ - 1, col(std::max(x0_m, x1_m)));
-  const int j0 = std::max(0, row(std::min(y0_m, y1_m))),
-            j1 = std::min(n_ - 1, row(std::max(y0_m, y1_m)));
-  int n = 0;
-  for (int j = j0; j <= j1; ++j)
-    for (int i = i0; i <= i1; ++i)
-      if (open_floor(i, j) && (!seen_only || has(i, j, kSeen))) ++n;
-  return n;
-}
-
 int FloorMap::open_runs(int across0, int across1, int from, int to, bool along_y, int swept) const {
   // Open cells of each line (a column when along_y, else a row) from `from` towards `to`,
   // up to its first obstacle cell; with swept >= 0, only lines covered at that index.

@@ -56,8 +56,6 @@ class FloorMap {
   bool open_floor(int i, int j) const {
     return (at(i, j) & (kCovered | kObstacle | kAbandoned)) == 0;
   }
-  // Open floor cells in the axis-aligned box; with seen_only, only cells an IR beam crossed.
-  int open_in_box(double x0_m, double x1_m, double y0_m, double y1_m, bool seen_only) const;
   // Open floor cells of the columns between x0 and x1, counted from y_from towards y_to and
   // stopping in each column at the first obstacle cell (what lies behind it is not floor to
   // count on). Unknown cells count: they may be floor.

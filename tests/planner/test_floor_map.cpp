@@ -52,7 +52,6 @@ TEST(FloorMap, OpenFloorAlongRowsEndsAtAWall) {
   const int away = m.open_beyond_x(0.17, 0.07, 0.09, 0.11);
   EXPECT_EQ(towards_wall, rows * (wall - m.col(0.17)));
   EXPECT_EQ(away, rows * (m.col(0.17) - m.col(0.07) + 1));
-  EXPECT_GT(m.open_in_box(0.17, 0.27, 0.09, 0.11, false), towards_wall);  // counts beyond it
   m.cover_disc(0.13, 0.1, 0.02);
   EXPECT_LT(m.open_beyond_x(0.17, 0.07, 0.09, 0.11), away);
 }
