@@ -38,9 +38,10 @@ constexpr const char* kUsage =
     "apart (the robot is 5.3 cm), the robot starting in the lower left corner. Each layout runs\n"
     "once with ideal sensing and with the default noise for the noise seeds 1..S. Prints each\n"
     "run's C_reachable_true (%) and E, the means of the ideal and the noisy runs (and of the\n"
-    "share of the distance spent travelling between zigzags), the worst run, and how many runs\n"
-    "meet the targets: C >= 99 % and E <= 1.12 ideal, C >= 97 % and E <= 1.25 with noise.\n"
-    "--save-worlds writes the layouts as world files for 'coverd sim'. Progress goes to stderr.";
+    "share of the distance spent travelling between zigzags, and of how far the planner's belief\n"
+    "is off the true centre at the end), the worst run, and how many runs meet the targets:\n"
+    "C >= 99 % and E <= 1.12 ideal, C >= 97 % and E <= 1.25 with noise. --save-worlds writes the\n"
+    "layouts as world files for 'coverd sim'. Progress goes to stderr.";
 
 struct Task {
   unsigned layout = 0;  // index into the layouts
@@ -52,6 +53,7 @@ struct Totals {
   int runs = 0, meeting = 0, unfinished = 0;
   double c_sum = 0.0, e_sum = 0.0;
   double travel_share_sum = 0.0;  // of the planner's odometry distance, per run
+  double belief_error_sum = 0.0;  // the planner's belief off the true centre at the end, m
   double worst_c = 1e9;
   std::string worst;
 };
@@ -65,6 +67,7 @@ void add(Totals& t, const Task& task, const std::string& name) {
   const auto& p = s.planner;
   const double driven = p.strip_m + p.shift_m + p.travel_m + p.other_m;
   t.travel_share_sum += driven > 0.0 ? p.travel_m / driven : 0.0;
+  t.belief_error_sum += s.belief_error_final_m;
   if (!s.finished) ++t.unfinished;
   if (s.c_reachable_true >= (ideal ? 99.0 : 97.0) && s.e <= (ideal ? 1.12 : 1.25)) ++t.meeting;
   if (s.c_reachable_true < t.worst_c) {
@@ -78,6 +81,7 @@ nlohmann::json to_json(const Totals& t) {
           {"C_reachable_mean", t.runs ? t.c_sum / t.runs : 0.0},
           {"E_mean", t.runs ? t.e_sum / t.runs : 0.0},
           {"travel_share_mean", t.runs ? t.travel_share_sum / t.runs : 0.0},
+          {"belief_error_final_mean_m", t.runs ? t.belief_error_sum / t.runs : 0.0},
           {"worst_C_reachable", t.runs ? t.worst_c : 0.0},
           {"worst_run", t.worst},
           {"meeting_targets", t.meeting},
@@ -87,10 +91,10 @@ nlohmann::json to_json(const Totals& t) {
 void print(const char* label, const Totals& t, const char* targets) {
   if (t.runs == 0) return;
   std::printf(
-      "%-5s %3d runs: C_reachable %.2f %%, E %.3f, travel %.1f %% of the distance; worst C %.2f %% "
-      "(%s); %d meet %s",
+      "%-5s %3d runs: C_reachable %.2f %%, E %.3f, travel %.1f %% of the distance, belief %.1f mm "
+      "off at the end; worst C %.2f %% (%s); %d meet %s",
       label, t.runs, t.c_sum / t.runs, t.e_sum / t.runs, 100 * t.travel_share_sum / t.runs,
-      t.worst_c, t.worst.c_str(), t.meeting, targets);
+      1000 * t.belief_error_sum / t.runs, t.worst_c, t.worst.c_str(), t.meeting, targets);
   if (t.unfinished > 0) std::printf("; %d cut at the budget", t.unfinished);
   std::printf("\n");
 }

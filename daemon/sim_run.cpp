@@ -1,6 +1,8 @@
 #include "daemon/sim_run.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <numbers>
 
 #include "emulator/truth.hpp"
@@ -47,6 +49,10 @@ SimSummary run_simulation(const SimOptions& o) {
     in.theta_rad = odometry.pose().theta_rad;
     in.ir = robot.proximity();
     const planner::WheelSpeeds w = planner.step(in);
+    const planner::Pose belief = planner.pose();
+    s.belief_error_final_m =
+        std::hypot(belief.x_m - robot.pose().x_m, belief.y_m - robot.pose().y_m);
+    s.belief_error_max_m = std::max(s.belief_error_max_m, s.belief_error_final_m);
     if (planner.done()) break;
     robot.set_speed(w.left, w.right);
     robot.step(o.control_period_s);

@@ -42,6 +42,8 @@ struct SimSummary {
   double reachable_area_m2 = 0.0;
   int collisions = 0;  // times the body was driven into a wall or an obstacle (a move cut short)
   int contacts = 0;    // times it came within 0.5 mm of one (touching included)
+  // How far the planner's believed centre was from the true one: at the end, and at most.
+  double belief_error_final_m = 0.0, belief_error_max_m = 0.0;
   planner::Snapshot planner;
 };
 

@@ -31,14 +31,15 @@ constexpr const char* kUsage =
     "control rate, as fast as the CPU allows, and prints the true coverage (from the true pose,\n"
     "on a 1 mm grid): C_true of the free floor, C_reachable_true of the floor a disc of the\n"
     "robot's size can reach (the paper's section 7), D_a from odometry, D_m = floor / diameter\n"
-    "and E = D_a / (D_m x C), and the collisions (times the body was driven into a wall or an\n"
-    "obstacle, beyond touching). Default noise is realistic (IR noise 3 %, encoder noise 0.5 %,\n"
-    "wheels slipping at contact); --ideal turns the noise off. --out DIR writes summary.json,\n"
-    "trace.jsonl (the true pose every cycle) and map.png, the true coverage map: one pixel a\n"
-    "1 mm cell, world y up, floor covered once (green) or twice or more (dark green), reachable\n"
-    "floor missed (red), floor the robot cannot reach (grey), obstacles (dark blue), the true\n"
-    "centre path (white), and C_true and C_reachable in a caption. They replace an earlier\n"
-    "run's files in DIR.";
+    "and E = D_a / (D_m x C), the collisions (times the body was driven into a wall or an\n"
+    "obstacle, beyond touching), how far the planner's belief of its position was off the true\n"
+    "one, and where its odometry distance went (strips, shifts, travel). Default noise is\n"
+    "realistic (IR noise 3 %, encoder noise 0.5 %, wheels slipping at contact); --ideal turns\n"
+    "the noise off. --out DIR writes summary.json, trace.jsonl (the true pose every cycle) and\n"
+    "map.png, the true coverage map: one pixel a 1 mm cell, world y up, floor covered once\n"
+    "(green) or twice or more (dark green), reachable floor missed (red), floor the robot cannot\n"
+    "reach (grey), obstacles (dark blue), the true centre path (white), and C_true and\n"
+    "C_reachable in a caption. They replace an earlier run's files in DIR.";
 
 nlohmann::json to_json(const SimSummary& s) {
   auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
@@ -57,6 +58,7 @@ nlohmann::json to_json(const SimSummary& s) {
           {"subregions", s.planner.subregions.size()},
           {"collisions", s.collisions},
           {"contacts", s.contacts},
+          {"belief_error_m", {{"final", s.belief_error_final_m}, {"max", s.belief_error_max_m}}},
           {"planner",
            {{"stalls", s.planner.stalls},
             {"heading_fixes", s.planner.heading_fixes},
@@ -166,6 +168,8 @@ int run_sim(int argc, char** argv) {
     std::printf("D_a %.2f m, D_m %.2f m, E %.3f\n", s.d_a_m, s.d_m_m, s.e);
     std::printf("odometry: strips %.2f m, shifts %.2f m, travel %.2f m, other %.2f m\n",
                 s.planner.strip_m, s.planner.shift_m, s.planner.travel_m, s.planner.other_m);
+    std::printf("the planner's belief %.1f mm off the true centre at the end, %.1f mm at most\n",
+                1000 * s.belief_error_final_m, 1000 * s.belief_error_max_m);
     std::printf("%zu landmarks, %zu subregions, %d collisions (%d touches)\n",
                 s.planner.landmarks.size(), s.planner.subregions.size(), s.collisions, s.contacts);
   }

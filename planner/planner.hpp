@@ -103,6 +103,11 @@ struct Readings {
   std::array<int, 8> ir{};  // proximity 0..1023, in the N reply's order
 };
 
+// The planner's belief of where the robot is: odometry re-integrated at its corrected heading.
+struct Pose {
+  double x_m = 0.0, y_m = 0.0, theta_rad = 0.0;
+};
+
 struct WheelSpeeds {
   int left = 0;  // units of the D command, |v| <= 127
   int right = 0;
@@ -169,6 +174,7 @@ class Planner {
   bool done() const { return done_; }
   Mode mode() const { return mode_; }
   Snapshot snapshot() const;
+  Pose pose() const { return {x_, y_, th_}; }
   const FloorMap* map() const { return map_ ? &*map_ : nullptr; }
 
  private:

@@ -84,6 +84,7 @@ TEST(CoverdTools, BenchPlannerRunsMadeUpLayoutsAndSavesThem) {
   EXPECT_GT(j["noisy"]["E_mean"].get<double>(), 1.0);
   EXPECT_GT(j["ideal"]["travel_share_mean"].get<double>(), 0.0);
   EXPECT_LT(j["ideal"]["travel_share_mean"].get<double>(), 0.5);
+  EXPECT_GT(j["noisy"]["belief_error_final_mean_m"].get<double>(), 0.0);  // the noise drifts it
   EXPECT_EQ(j["noisy"]["unfinished"], 0);
   // The saved layout is the one that ran: coverd sim reads it and gives the same figures.
   auto sim = testing::run(
@@ -159,6 +160,10 @@ TEST(CoverdTools, SimRunsAWorldAndWritesItsRecord) {
   for (const char* motion : {"strip", "shift", "travel", "other"})
     driven += j["planner"]["distance_m"][motion].get<double>();
   EXPECT_NEAR(driven, j["D_a"].get<double>(), 0.02 * j["D_a"].get<double>());
+  // With ideal sensing the planner's belief stays within a few millimetres of the true centre.
+  const auto& belief = j["belief_error_m"];
+  EXPECT_LE(belief["final"].get<double>(), belief["max"].get<double>());
+  EXPECT_LT(belief["max"].get<double>(), 0.005);
   // D_m of the open tray: 0.5625 m^2 / 0.053 m.
   EXPECT_NEAR(j["D_m"].get<double>(), 0.5625 / 0.053, 1e-6);
   std::ifstream summary(out / "summary.json");
