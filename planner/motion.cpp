@@ -55,7 +55,17 @@ double Planner::gap_ahead() const {
   const double r = p_.radius_m;
   const double left_wall = side_wall_offset(0), right_wall = side_wall_offset(5);
   double gap = kNone;
-  const bool front_sees = ir_distance(2) < kNone || ir_distance(3) < kNone;
+  // How far ahead the front beams see a surface, on their axes: a diagonal beam's surface is the
+  // same one only if it lies no nearer than that (less front_match_m). Nearer, the front beams
+  // look past it (the side face of a block the strip is about to pass, which the front beam
+  // on that side sees only faintly, farther on), and the diagonal beam is taken at its word.
+  double front_ahead = kNone;
+  for (const int i : {2, 3}) {
+    const double d = ir_distance(i);
+    if (d >= kNone) continue;
+    const IrSensorPose& s = p_.ir_sensors[static_cast<std::size_t>(i)];
+    front_ahead = std::min(front_ahead, s.x_m + d * std::cos(deg(s.theta_deg)));
+  }
   for (int i = 1; i <= 4; ++i) {
     const double d = ir_distance(i);
     if (d >= kNone) continue;
@@ -77,6 +87,7 @@ double Planner::gap_ahead() const {
       // Where a front beam sees the surface too, it measures the face square on; a diagonal
       // beam's wide cone reads a face nearer than it is. Alone, a diagonal beam is taken at
       // its word: a corner that may reach into the band where no front beam looks.
+      const bool front_sees = front_ahead < px + p_.front_match_m;
       const bool face = spread == 0.0 && (i == 2 || i == 3 || !front_sees);
       gap = std::min(gap, face ? px - r : px - std::sqrt(r * r - py * py));
     }

@@ -90,6 +90,7 @@ struct PlannerParams {
   double blind_from_deg = 12.0;        // bearing from the heading between these (no beam looks
   double blind_to_deg = 35.0;          // there), stops a move
   double blind_seen_m = 0.005;         // ... unless the beams see something this near ahead
+  double front_match_m = 0.01;         // a diagonal's surface is the front beams' within this
   double stall_backoff_m = 0.004;      // reverse this far out of a stall before the next move
   double stall_travel_m = 0.004;       // odometry travel over which a stall is judged
   double stuck_s = 40.0;               // no new coverage this long: give the current goal up

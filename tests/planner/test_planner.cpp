@@ -64,7 +64,11 @@ class WorldRun : public ::testing::TestWithParam<WorldCase> {};
 
 TEST_P(WorldRun, IdealSensing) {
   const WorldCase& c = GetParam();
-  check(run(c.world, true, 1), c.min_ideal, c.max_e_ideal);
+  const SimSummary s = run(c.world, true, 1);
+  check(s, c.min_ideal, c.max_e_ideal);
+  // With exact readings every face is seen before the body reaches it: a diagonal beam's face
+  // the front beams look past included (five blocks ran onto two such corners).
+  EXPECT_EQ(s.collisions, 0);
 }
 
 // Single noisy runs move by a few points with the seed: the floors hold for the mean over four
@@ -87,8 +91,8 @@ TEST_P(WorldRun, DefaultNoise) {
 }
 
 // Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.35, 1.063;
-// 98.19, 1.110. One block 99.25, 1.079; 98.39, 1.159. Paper tray 98.20, 1.209; 97.08, 1.224.
-// Five blocks 97.68, 1.513; 96.71, 1.444. Five blocks' ideal E was 1.374 before the planner
+// 98.19, 1.110. One block 99.25, 1.079; 98.18, 1.162. Paper tray 98.20, 1.209; 97.06, 1.213.
+// Five blocks 98.05, 1.525; 97.26, 1.391. Five blocks' ideal E was 1.374 before the planner
 // stopped on corners it knows in the beams' blind spot: its belief no longer drifts by 28 mm
 // there, and its travel order changed (0.9 m more travel); over 24 generated layouts the ideal
 // E went from 1.367 to 1.314. The ideal obstacle runs' E moves either way with the
