@@ -18,7 +18,7 @@ namespace {
 namespace po = boost::program_options;
 using Clock = std::chrono::steady_clock;
 
-constexpr const char* kUsage =
+constexpr const char* kBenchUsage =
     "Usage: coverd bench link [--device PATH|emulator] [--baud N] [--seconds S] [--json]\n"
     "\n"
     "Runs the daemon's control cycle (set speed D, read encoders H, read proximity N) as fast\n"
@@ -67,7 +67,7 @@ int bench_link(int argc, char** argv) {
       "seconds", po::value(&seconds)->default_value(10.0, "10"), "how long to run, seconds")(
       "json", "print the figures as one JSON object");
   po::variables_map vm;
-  if (auto code = cli::parse_options("bench link", kUsage, desc, argc, argv, vm)) return *code;
+  if (auto code = cli::parse_options("bench link", kBenchUsage, desc, argc, argv, vm)) return *code;
   if (!(seconds > 0.0 && seconds <= 3600.0))
     return cli::usage_error("bench link", "--seconds must be in (0, 3600]");
   device.world = config::paper_tray();

@@ -26,7 +26,7 @@ namespace {
 namespace po = boost::program_options;
 using Clock = std::chrono::steady_clock;
 
-constexpr const char* kUsage =
+constexpr const char* kCameraBenchUsage =
     "Usage: coverd bench camera --video FILE --reference FILE --config FILE [--max-frames N]\n"
     "                           [--repeat R]\n"
     "\n"
@@ -88,7 +88,8 @@ int run_camera_bench(int argc, char** argv) {
       "frames to decode into memory (about 0.9 MB each at 640 x 480)")(
       "repeat", po::value(&repeat)->default_value(5)->value_name("R"), "timed runs of each");
   po::variables_map vm;
-  if (auto code = cli::parse_options("bench camera", kUsage, desc, argc, argv, vm)) return *code;
+  if (auto code = cli::parse_options("bench camera", kCameraBenchUsage, desc, argc, argv, vm))
+    return *code;
   if (max_frames < 1 || max_frames > 100000)
     return cli::usage_error("bench camera", "--max-frames must be in 1..100000");
   if (repeat < 1 || repeat > 1000)

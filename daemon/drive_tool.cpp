@@ -21,7 +21,7 @@ namespace {
 namespace po = boost::program_options;
 using Clock = std::chrono::steady_clock;
 
-constexpr const char* kUsage =
+constexpr const char* kDriveUsage =
     "Usage: coverd drive [--device PATH|emulator] [options]\n"
     "\n"
     "Checks a robot link end to end: connects to the Khepera on PATH (a serial port, or the\n"
@@ -127,7 +127,7 @@ int run_drive(int argc, char** argv) {
       "speed", po::value(&o.speed)->default_value(10), "cruise speed, units of 8 mm/s (1..127)")(
       "laps", po::value(&o.laps)->default_value(1), "how many squares");
   po::variables_map vm;
-  if (auto code = cli::parse_options("drive", kUsage, desc, argc, argv, vm)) return *code;
+  if (auto code = cli::parse_options("drive", kDriveUsage, desc, argc, argv, vm)) return *code;
   if (o.clock == "lockstep")
     o.device.emulator.clock = config::EmulatorClock::lockstep;
   else if (o.clock != "realtime")

@@ -19,7 +19,7 @@ namespace {
 
 namespace po = boost::program_options;
 
-constexpr const char* kUsage =
+constexpr const char* kMeasureUsage =
     "Usage: coverd measure --video FILE --reference FILE --config FILE [--map-out PNG] [--json]\n"
     "\n"
     "Measures coverage as the paper's section 3 does, on a recorded video of a run: each frame\n"
@@ -47,7 +47,7 @@ int run_measure(int argc, char** argv) {
       "write the false-colour coverage map (covered, obstacle, missed) here")(
       "json", "print {\"A_t\", \"A_o\", \"A_r\", \"C\", \"frames\"} as one JSON object");
   po::variables_map vm;
-  if (auto code = cli::parse_options("measure", kUsage, desc, argc, argv, vm)) return *code;
+  if (auto code = cli::parse_options("measure", kMeasureUsage, desc, argc, argv, vm)) return *code;
 
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<camera::CoverageMap> map;

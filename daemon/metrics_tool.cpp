@@ -14,7 +14,7 @@ namespace {
 
 namespace po = boost::program_options;
 
-constexpr const char* kUsage =
+constexpr const char* kMetricsUsage =
     "Usage: coverd metrics --at PX --ao PX --ar PX --da M --floor-area M2 [--robot-width M] "
     "[--json]\n"
     "\n"
@@ -38,7 +38,7 @@ int run_metrics(int argc, char** argv) {
       "robot-width", po::value(&width_m)->default_value(0.053, "0.053")->value_name("M"),
       "the robot's width, metres")("json", "print {\"C\": .., \"D_m\": .., \"E\": ..}");
   po::variables_map vm;
-  if (auto code = cli::parse_options("metrics", kUsage, desc, argc, argv, vm)) return *code;
+  if (auto code = cli::parse_options("metrics", kMetricsUsage, desc, argc, argv, vm)) return *code;
   const auto bad = [](const std::string& what) { return cli::usage_error("metrics", what); };
   if (!(at > 0)) return bad("--at must be > 0");
   if (!(ao >= 0 && ao < at)) return bad("--ao must be >= 0 and less than --at");

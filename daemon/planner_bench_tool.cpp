@@ -28,7 +28,7 @@ namespace {
 namespace po = boost::program_options;
 namespace fs = std::filesystem;
 
-constexpr const char* kUsage =
+constexpr const char* kPlannerBenchUsage =
     "Usage: coverd bench planner [--layouts N] [--first K] [--seeds S] [--jobs J]\n"
     "                            [--save-worlds DIR] [--json]\n"
     "\n"
@@ -65,7 +65,7 @@ void add(Totals& t, const Task& task, const std::string& name) {
   t.c_sum += s.c_reachable_true;
   t.e_sum += s.e;
   const auto& p = s.planner;
-  const double driven = p.strip_m + p.shift_m + p.travel_m + p.other_m;
+  const double driven = p.driven_m();
   t.travel_share_sum += driven > 0.0 ? p.travel_m / driven : 0.0;
   t.belief_error_sum += s.belief_error_final_m;
   if (!s.finished) ++t.unfinished;
@@ -113,7 +113,8 @@ int run_planner_bench(int argc, char** argv) {
       "save-worlds", po::value(&save_dir)->value_name("DIR"), "write the layouts into DIR")(
       "json", "print the figures as one JSON object");
   po::variables_map vm;
-  if (auto code = cli::parse_options("bench planner", kUsage, desc, argc, argv, vm)) return *code;
+  if (auto code = cli::parse_options("bench planner", kPlannerBenchUsage, desc, argc, argv, vm))
+    return *code;
   if (layouts < 1 || layouts > 1000)
     return cli::usage_error("bench planner", "--layouts must be in 1..1000");
   if (seeds > 100) return cli::usage_error("bench planner", "--seeds must be in 0..100");

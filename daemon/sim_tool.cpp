@@ -24,7 +24,7 @@ namespace {
 namespace po = boost::program_options;
 namespace fs = std::filesystem;
 
-constexpr const char* kUsage =
+constexpr const char* kSimUsage =
     "Usage: coverd sim --world FILE [--out DIR] [--seed N] [--ideal] [--budget-s S] [--json]\n"
     "\n"
     "Runs the coverage planner on the emulator's physics in one process, at the daemon's 50 Hz\n"
@@ -113,7 +113,7 @@ int run_sim(int argc, char** argv) {
       "budget-s", po::value(&budget_s)->default_value(3600, "3600")->value_name("S"),
       "simulated seconds after which the run is cut")("json", "print the summary as JSON");
   po::variables_map vm;
-  if (auto code = cli::parse_options("sim", kUsage, desc, argc, argv, vm)) return *code;
+  if (auto code = cli::parse_options("sim", kSimUsage, desc, argc, argv, vm)) return *code;
   if (!(budget_s > 0)) return cli::usage_error("sim", "--budget-s must be > 0");
 
   SimOptions options;

@@ -12,8 +12,6 @@ add_custom_command(
           -DOUT=${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp -P ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/embed.cmake
   DEPENDS dashboard/index.html dashboard/embed.cmake
   COMMENT "Embedding the dashboard page")
-# COVERD_UNITY: demo_tool.cpp and daemon_tool.cpp each have a file-local kUsage.
-set_source_files_properties(demo_tool.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 # The camera thread (camera_feed.cpp) and coverd demo; kept out of the interface.
 target_link_libraries(coverd_service PRIVATE coverd_camera opencv_core opencv_imgproc)
 

@@ -22,7 +22,7 @@ namespace {
 namespace po = boost::program_options;
 namespace fs = std::filesystem;
 
-constexpr const char* kUsage =
+constexpr const char* kDaemonUsage =
     "Usage: coverd daemon --config FILE\n"
     "       coverd daemon --check-config FILE\n"
     "\n"
@@ -153,7 +153,7 @@ int run_daemon(int argc, char** argv) {
       "check-config", po::value(&check_path)->value_name("FILE"),
       "validate FILE and exit: 0 valid, 2 not")("version", "print the version and exit");
   po::variables_map vm;
-  if (auto code = cli::parse_options("daemon", kUsage, desc, argc, argv, vm)) return *code;
+  if (auto code = cli::parse_options("daemon", kDaemonUsage, desc, argc, argv, vm)) return *code;
   if (vm.count("version")) {
     std::cout << "coverd " COVERD_VERSION "\n";
     return cli::kOk;

@@ -33,7 +33,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-constexpr const char* kUsage =
+constexpr const char* kDemoUsage =
     "Usage: coverd demo [--world FILE] [--out DIR] [--speedup X]\n"
     "\n"
     "The whole of coverd with no hardware: an emulated Khepera on a real pseudo-terminal, a\n"
@@ -285,7 +285,7 @@ int run_demo(int argc, char** argv) {
       "at most X robot seconds per wall second; 0: no cap (default 20)")(
       "version", "print the version and exit");
   po::variables_map vm;
-  if (auto code = cli::parse_options("demo", kUsage, desc, argc, argv, vm)) return *code;
+  if (auto code = cli::parse_options("demo", kDemoUsage, desc, argc, argv, vm)) return *code;
   if (vm.count("version")) {
     std::cout << "coverd " COVERD_VERSION "\n";
     return cli::kOk;
