@@ -164,6 +164,7 @@ struct Snapshot {
   // Where the centre's odometry distance went: strips, shifts between them, travel, and the
   // rest (backing off, turning in place).
   double strip_m = 0.0, shift_m = 0.0, travel_m = 0.0, other_m = 0.0;
+  double driven_m() const { return strip_m + shift_m + travel_m + other_m; }  // all of it
 };
 
 class Planner {

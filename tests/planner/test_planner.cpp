@@ -48,7 +48,7 @@ void check(const SimSummary& s, double min_reachable, double max_e) {
   // The planner's odometry, by motion, is the path driven (the encoders count on a little
   // while the wheels slip), and the strips take most of it.
   const auto& p = s.planner;
-  const double driven = p.strip_m + p.shift_m + p.travel_m + p.other_m;
+  const double driven = p.driven_m();
   EXPECT_NEAR(driven, s.d_a_m, 0.05 * s.d_a_m);
   EXPECT_GT(p.strip_m, 0.6 * driven);
   EXPECT_GE(std::min({p.shift_m, p.travel_m, p.other_m}), 0.0);
