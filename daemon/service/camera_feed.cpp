@@ -126,6 +126,13 @@ void CameraFeed::map_png(PngDone done) {
   push({Op::png, nullptr, std::move(done), {}});
 }
 
+bool CameraFeed::behind() const {
+  const double mapped = mapped_until_s_.load();
+  if (mapped < 0.0 || !true_position_) return false;
+  const auto p = true_position_();
+  return p && p->t_s - mapped > 2.0 / options_.sim_fps;
+}
+
 void CameraFeed::post(std::function<void()> f) {
   asio::post(ex_, [alive = alive_, f = std::move(f)] {
     if (*alive) f();
@@ -223,6 +230,7 @@ bool CameraFeed::acquire(cv::Mat& frame, bool wait_for_time) {
       next_sim_t_ = (std::floor(p->t_s / period) + 1.0) * period;
     }
     renderer_->frame(p->x_m, p->y_m, frame);
+    frame_t_s_ = p->t_s;
     return true;
   }
   if (file_period_s_ > 0 && dynamic_cast<camera::FileSource*>(source_.get())) {
@@ -289,6 +297,7 @@ void CameraFeed::execute(Command& c) {
     }
     case Op::end_run: {
       run_active_ = false;
+      mapped_until_s_.store(-1.0);
       std::string why;
       if (!map_) {
         why = "no coverage map: the camera did not run";
@@ -367,6 +376,7 @@ void CameraFeed::thread_main() {
         try {
           map_->add_frame(frame_);
           mapped = true;
+          if (sim_) mapped_until_s_.store(frame_t_s_);
         } catch (const std::exception& e) {
           set_link(false, std::string("a frame the map cannot take: ") + e.what());
         }

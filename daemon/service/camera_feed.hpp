@@ -6,8 +6,10 @@
 // "sim" is the rendered camera of replay mode: the renderer draws the robot where the built-in
 // emulator says it truly is (true_position(), a mutex-guarded copy the emulator's thread keeps,
 // the one the service reads for trace.jsonl), one frame every 1/sim_fps of simulated time.
-// When the run goes faster than the renderer, frames are taken at the latest true pose and so
-// grow sparser in simulated time; the control loop never waits for the camera.
+// A lockstep run waits while the map is more than two frames behind the robot (behind()), so
+// every frame is taken however loaded the machine; a run on a clock of its own does not wait:
+// when it goes faster than the renderer, frames are taken at the latest true pose and so grow
+// sparser in simulated time.
 //
 // Reference frame (eq. 2), by priority: camera.reference (a file, read at construction), the
 // last one captured with capture_reference(), a fresh frame at the run's start; for "sim" the
@@ -61,6 +63,7 @@ class CameraFeed final : public CoverageFeed {
   void end_run(std::string map_path, Done done) override;
   void capture_reference(Done done) override;
   void map_png(PngDone done) override;
+  bool behind() const override;
 
  private:
   enum class Op { begin_run, end_run, reference, png };
@@ -112,6 +115,9 @@ class CameraFeed final : public CoverageFeed {
   cv::Mat captured_reference_;
   cv::Mat frame_;
   bool run_active_ = false;
+  double frame_t_s_ = 0.0;  // "sim": the robot time of the frame acquired last
+  // "sim": the robot time of the last frame in the run's map; negative: none yet, or no run.
+  std::atomic<double> mapped_until_s_{-1.0};
   bool thread_link_up_ = false;
   bool link_reported_ = false;
   std::string last_link_message_;

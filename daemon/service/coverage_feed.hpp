@@ -67,6 +67,9 @@ class CoverageFeed {
   virtual void capture_reference(Done done) = 0;
   // The current false-colour map as PNG bytes.
   virtual void map_png(PngDone done) = 0;
+  // Replay mode's rendered camera, during a run: whether its map lags the robot's true time by
+  // more than two frames (any thread). A lockstep run waits for it to catch up.
+  virtual bool behind() const { return false; }
 };
 
 // camera.source "none", or a source that is not available: C is absent.

@@ -39,8 +39,8 @@ constexpr const char* kDaemonUsage =
     "socket accepts, pings its\n"
     "watchdog while the control loop turns. SIGTERM or SIGINT stops a run (the robot is\n"
     "commanded to stop), writes its summary and exits 0. In replay mode with the lockstep\n"
-    "clock and camera.source \"sim\", runs go at most 20x real time, so that the rendered\n"
-    "camera sees every 1/20 s of robot time.\n"
+    "clock and camera.source \"sim\", runs go at most 20x real time, and slower when the\n"
+    "rendered camera, one frame every 1/20 s of robot time, has not kept up.\n"
     "\n"
     "--check-config FILE reads and validates the configuration and its world file, prints\n"
     "what it would run, and exits 0, or 2 with a message naming the file and the key.";
@@ -109,8 +109,8 @@ int serve(Loaded loaded) {
   ServiceOptions options;
   options.config = std::move(loaded.config);
   options.world = std::move(loaded.world);
-  // The rendered camera needs frames every 1/20 s of robot time, and an unpaced lockstep run
-  // outruns the renderer (C would read low): lockstep with "sim" goes at most 20x real time.
+  // Lockstep with "sim" goes at most 20x real time, a pace to watch the run at (coverctl tail,
+  // the dashboard); it also waits for the rendered camera whenever that falls behind.
   const auto& c = options.config;
   if (c.camera.source == "sim" && c.serial.device == "emulator" &&
       c.emulator.clock == config::EmulatorClock::lockstep)

@@ -43,11 +43,13 @@ constexpr const char* kDemoUsage =
     "coverage map and the run record's folder.\n"
     "\n"
     "The robot's clock is lockstep (20 ms of robot time per control cycle), so the run is the\n"
-    "same every time; --speedup caps it at X robot seconds per wall second (default 20: the\n"
-    "paper tray's run of about 4.5 robot minutes takes about 15 s; 0: no cap). Default world:\n"
-    "the paper's 75 x 75 cm tray. Default --out: a new folder in the temporary directory\n"
-    "($TMPDIR or /tmp), coverd-demo-XXXXXX; the run record is a folder inside it. While it runs,\n"
-    "'coverctl --socket PATH status|tail|map --out PNG' works on the socket it names.";
+    "same every time, and it waits for the camera's every frame (1/20 s of robot time) however\n"
+    "loaded the machine; --speedup caps it at X robot seconds per wall second (default 20: the\n"
+    "paper tray's run of about 4 robot minutes takes about 13 s; 0: no cap, about 9 s).\n"
+    "Default world: the paper's 75 x 75 cm tray. Default --out: a new folder in the temporary\n"
+    "directory ($TMPDIR or /tmp), coverd-demo-XXXXXX; the run record is a folder inside it.\n"
+    "While it runs, 'coverctl --socket PATH status|tail|map --out PNG' works on the socket it\n"
+    "names.";
 
 struct Live {
   json metrics;  // the latest metrics event

@@ -114,6 +114,13 @@ asio::awaitable<void> RunLoop::pause() {
     co_return;
   }
   if (phase_ == Phase::running && options_.lockstep && !stop_request_) {
+    if (options_.lockstep_hold) {
+      const auto until = Clock::now() + options_.lockstep_hold_max;
+      while (!stop_request_ && !quit_ && Clock::now() < until && options_.lockstep_hold()) {
+        timer_.expires_after(std::chrono::milliseconds(1));
+        co_await timer_.async_wait(asio::redirect_error(asio::use_awaitable, ignored));
+      }
+    }
     if (options_.lockstep_max_speedup > 0) {
       const auto due =
           t0_ +

@@ -48,6 +48,11 @@ struct RunLoopOptions {
   double speedup = 1.0;    // realtime: robot seconds per wall second
   // Lockstep: at most this many robot seconds per wall second (0: none, back to back).
   double lockstep_max_speedup = 0.0;
+  // Lockstep: while this says so (the rendered camera behind), the next cycle waits, in 1 ms
+  // steps, up to lockstep_hold_max a cycle (a camera that no longer moves slows the run, never
+  // stops it).
+  std::function<bool()> lockstep_hold;
+  std::chrono::milliseconds lockstep_hold_max{100};
   std::chrono::milliseconds idle_poll{200};
   int max_failed_cycles = 5;  // cycles in a row that fail with the link still up
   LinkLossPolicy on_link_loss = LinkLossPolicy::pause;  // serial.on_link_loss

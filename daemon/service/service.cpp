@@ -90,6 +90,7 @@ void Service::start() {
   lo.step_s = c.emulator.dt_ms / 1000.0;
   lo.speedup = c.emulator.speedup;
   lo.lockstep_max_speedup = options_.lockstep_max_speedup;
+  if (lo.lockstep) lo.lockstep_hold = [this] { return feed_ && feed_->behind(); };
   lo.on_link_loss = c.serial.pause_on_link_loss ? LinkLossPolicy::pause : LinkLossPolicy::fail;
   lo.link_loss_timeout = std::chrono::milliseconds(
       static_cast<std::int64_t>(std::llround(c.serial.link_loss_timeout_s * 1000.0)));

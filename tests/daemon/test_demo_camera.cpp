@@ -7,7 +7,6 @@
 #include <cstdlib>
 
 #include "daemon/daemon_fixture.hpp"
-#include "support/sanitizers.hpp"
 
 namespace coverd::testing {
 namespace {
@@ -39,10 +38,9 @@ TEST(Demo, RunsToTheEndOnASmallWorldAndWritesItsRecord) {
   const json summary = read_json((runs[0] / "summary.json").string());
   EXPECT_EQ(summary["state"], "finished") << summary.dump();
   ASSERT_TRUE(summary["C"].is_number()) << summary.dump();
-  // Under a sanitizer the rendered camera drops the frames it cannot keep up with (as in
-  // DaemonCamera below), and how many depends on the machine's load: 78 % was seen under TSan,
-  // 82 % under ASan. What C measures is checked in the normal tree.
-  EXPECT_GT(summary["C"].get<double>(), kSanitized ? 50.0 : 85.0);
+  // The lockstep run waits for the rendered camera, so C is the same under a sanitizer's
+  // slowdown or a loaded machine (the camera dropped frames before: 78 % under TSan).
+  EXPECT_GT(summary["C"].get<double>(), 85.0);
   EXPECT_LE(summary["C"].get<double>(), 100.0);
   ASSERT_TRUE(summary["E"].is_number());
   EXPECT_GT(summary["E"].get<double>(), 0.5);
@@ -142,14 +140,11 @@ TEST(DaemonCamera, ReplayModeSimStreamsRisingCoverageAndServesTheMap) {
     c.push_back(m["C"]);
   }
   for (std::size_t i = 1; i < c.size(); ++i) EXPECT_GE(c[i], c[i - 1]) << "at " << i;
-  // Lockstep with "sim" is capped at 20x real time, so the renderer keeps up.
   EXPECT_GT(c.back(), c.front() + 20.0);
-  // Under the sanitizers the renderer and the coverage map run slower (TSan 5-15 times) and
-  // drop the frames they cannot keep up with, so C ends lower (ASan on a loaded CI machine:
-  // 84.9 %, against 94.9 % without); what C measures is checked by the normal build.
-  if (!kSanitized) {
-    EXPECT_GT(c.back(), 85.0);
-  }
+  // The run waits for the renderer and the coverage map, however slow they are (a sanitizer's
+  // 5-15 times): no frame is dropped, so C is what the normal build measures (it ended at
+  // 84.9 % against 94.9 % under ASan on a loaded machine while frames were dropped).
+  EXPECT_GT(c.back(), 85.0);
   const double c_end = metrics.back()["C"], d_a = metrics.back()["D_a"],
                d_m = metrics.back()["D_m"];
   EXPECT_NEAR(metrics.back()["E"].get<double>(), d_a / (d_m * c_end / 100.0), 1e-9);
