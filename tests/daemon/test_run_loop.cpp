@@ -41,6 +41,7 @@ class RunLoopTest : public ::testing::Test {
     o.planner = planner_params(o.robot);
     o.lockstep = true;
     o.step_s = 0.02;
+    o.lockstep_hold = [this] { return hold_; };
     RunLoopEvents events;
     events.on_started = [this] { ++started_; };
     events.on_cycle = [this](const CycleSample& s) {
@@ -83,6 +84,7 @@ class RunLoopTest : public ::testing::Test {
   std::optional<CycleSample> last_;
   std::optional<RunEnd> end_;
   std::function<void(const CycleSample&)> on_cycle_;
+  bool hold_ = false;  // what the lockstep hold (the rendered camera behind) says
 };
 
 TEST_F(RunLoopTest, ARunStartsWithStopAndCounterResetAndEndsFinishedAtRest) {
@@ -102,6 +104,29 @@ TEST_F(RunLoopTest, ARunStartsWithStopAndCounterResetAndEndsFinishedAtRest) {
   EXPECT_EQ(m.back(), "D,0,0");
   EXPECT_FALSE(loop_->active());
   EXPECT_LT(emulator_->truth().distance_m, end_->d_a_m + 0.05);
+}
+
+TEST_F(RunLoopTest, ALockstepCycleWaitsWhileTheHoldLastsButAtMostItsMaximum) {
+  // Held from cycle 20 on: each cycle waits lockstep_hold_max (100 ms), so 0.6 s of wall time
+  // sees a handful of cycles (a camera that no longer moves slows the run, never stops it);
+  // released, the run goes back to back to its end.
+  std::uint64_t cycles = 0;
+  on_cycle_ = [&](const CycleSample& s) {
+    cycles = s.cycle;
+    if (s.cycle == 20) hold_ = true;
+  };
+  ASSERT_TRUE(loop_->begin_run());
+  ASSERT_TRUE(run_until([&] { return cycles >= 20; }));
+  const auto held_from = cycles;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(600);
+  run_until([&] { return std::chrono::steady_clock::now() >= until; });
+  const auto while_held = cycles - held_from;
+  EXPECT_GE(while_held, 1u);
+  EXPECT_LE(while_held, 7u);
+  hold_ = false;
+  ASSERT_TRUE(run_until([this] { return end_.has_value(); }));
+  EXPECT_EQ(end_->kind, RunEndKind::finished) << end_->reason;
+  EXPECT_GT(end_->cycles, held_from + while_held + 100);
 }
 
 TEST_F(RunLoopTest, AStopRequestIsTheNextMotionCommand) {
