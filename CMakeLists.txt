@@ -6,7 +6,7 @@ set_property(CACHE COVERD_SANITIZE PROPERTY STRINGS "" address thread)
 option(COVERD_TESTS "Build the tests" ON)
 option(COVERD_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
-option(COVERD_UNITY "Unity (jumbo) builds of our targets: faster from-scratch builds (CI's sanitizer runs)" OFF)
+option(COVERD_UNITY "Unity (jumbo) builds of our targets: faster from-scratch builds (CI)" OFF)
 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # Sanitizer builds default to the Sanitize build type (-O1 -g1, cmake/coverd.cmake): they are

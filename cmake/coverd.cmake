@@ -55,15 +55,16 @@ if(_coverd_san)
   target_link_options(coverd_options INTERFACE ${_coverd_san})
 endif()
 
-# coverd_unity(TARGET [ALWAYS]): the target's sources compile as one translation unit (batches
-# of 8), so the headers every file shares (Boost.Asio, nlohmann/json, OpenCV, Eigen, GoogleTest)
-# are parsed, and their templates instantiated and compiled, once per batch instead of once per
-# file: under ASan+UBSan a library builds in a third of the CPU time. Libraries and programs do
-# so with COVERD_UNITY (the sanitizer trees), so that the normal build still compiles each of
-# their files on its own and catches a missing include; test binaries (ALWAYS) in every tree,
-# where they are most of the build. File-local names must differ between the files of one
-# target; one whose files clash when merged sets UNITY_BUILD OFF, or SKIP_UNITY_BUILD_INCLUSION
-# on the one file, after it is declared.
+# coverd_unity(TARGET [ALWAYS]): the target's sources compile as one translation unit (batches of
+# 8), so the headers every file shares (Boost.Asio, nlohmann/json, OpenCV, Eigen, GoogleTest) are
+# parsed, and their templates instantiated and compiled, once per batch instead of once per file:
+# under ASan+UBSan a library builds in a third of the CPU time, with GCC at -O2 -g all of them in
+# under 290 s of CPU against 484 s file by file. Libraries and programs do so with COVERD_UNITY (the
+# sanitizer trees, and every tree CI builds: .ci/run), so that a developer's build still compiles
+# each of their files on its own and catches a missing include; test binaries (ALWAYS) in every
+# tree, where they are most of the build. File-local names must differ between the files of one
+# target; one whose files clash when merged sets UNITY_BUILD OFF, or SKIP_UNITY_BUILD_INCLUSION on
+# the one file, after it is declared.
 function(coverd_unity name)
   cmake_parse_arguments(ARG "ALWAYS" "" "" ${ARGN})
   if(COVERD_UNITY OR ARG_ALWAYS)
