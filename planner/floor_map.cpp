@@ -152,15 +152,8 @@ int FloorMap::gain_at(double x_m, double y_m, double radius_m) const {
 }
 
 bool FloorMap::obstacle_within(double x_m, double y_m, double radius_m, double max_dx_m) const {
-  const double dx = std::min(radius_m, max_dx_m);
-  const int j0 = row(y_m - radius_m), j1 = row(y_m + radius_m);
-  const int i0 = col(x_m - dx), i1 = col(x_m + dx);
-  for (int j = j0; j <= j1; ++j)
-    for (int i = i0; i <= i1; ++i)
-      if (inside(i, j) && has(i, j, kObstacle) && std::abs(x_of(i) - x_m) <= dx &&
-          std::hypot(x_of(i) - x_m, y_of(j) - y_m) <= radius_m)
-        return true;
-  return false;
+  return any_obstacle_within(x_m, y_m, radius_m,
+                             [max_dx_m](double dx, double) { return std::abs(dx) <= max_dx_m; });
 }
 
 int FloorMap::count(std::uint8_t flag) const {

@@ -69,6 +69,18 @@ class FloorMap {
   int gain_at(double x_m, double y_m, double radius_m) const;
   // An obstacle cell within radius_m of (x, y), and at most max_dx_m from it in x.
   bool obstacle_within(double x_m, double y_m, double radius_m, double max_dx_m = 1e9) const;
+  // An obstacle cell within radius_m of (x, y) whose offset (dx, dy) from there satisfies
+  // pred(dx, dy).
+  template <class Pred>
+  bool any_obstacle_within(double x_m, double y_m, double radius_m, Pred pred) const {
+    for (int j = row(y_m - radius_m); j <= row(y_m + radius_m); ++j)
+      for (int i = col(x_m - radius_m); i <= col(x_m + radius_m); ++i) {
+        if (!inside(i, j) || !has(i, j, kObstacle)) continue;
+        const double dx = x_of(i) - x_m, dy = y_of(j) - y_m;
+        if (dx * dx + dy * dy <= radius_m * radius_m && pred(dx, dy)) return true;
+      }
+    return false;
+  }
   int count(std::uint8_t flag) const;
 
  private:

@@ -104,17 +104,12 @@ bool Planner::blind_contact() const {
   const FloorMap& m = *map_;
   const double r = p_.radius_m - p_.blind_contact_m;
   const double c = std::cos(th_), s = std::sin(th_);
-  for (int j = m.row(y_ - r); j <= m.row(y_ + r); ++j)
-    for (int i = m.col(x_ - r); i <= m.col(x_ + r); ++i) {
-      if (!m.has(i, j, FloorMap::kObstacle)) continue;
-      const double dx = m.x_of(i) - x_, dy = m.y_of(j) - y_;
-      if (dx * dx + dy * dy > r * r) continue;
-      const double ahead = dx * c + dy * s, across = std::abs(-dx * s + dy * c);
-      if (ahead <= 0.0) continue;
-      const double bearing = std::atan2(across, ahead);
-      if (bearing >= deg(p_.blind_from_deg) && bearing <= deg(p_.blind_to_deg)) return true;
-    }
-  return false;
+  return m.any_obstacle_within(x_, y_, r, [&](double dx, double dy) {
+    const double ahead = dx * c + dy * s, across = std::abs(-dx * s + dy * c);
+    if (ahead <= 0.0) return false;
+    const double bearing = std::atan2(across, ahead);
+    return bearing >= deg(p_.blind_from_deg) && bearing <= deg(p_.blind_to_deg);
+  });
 }
 
 double Planner::side_wall_offset(int sensor) const {
