@@ -44,7 +44,8 @@ World random_tray(unsigned seed, const RandomTrayOptions& o) {
     const double bh = uniform(g, o.min_block_m, o.max_block_m);
     double x = uniform(g, o.spacing_m, o.side_m - o.spacing_m - bw);
     double y = uniform(g, o.spacing_m, o.side_m - o.spacing_m - bh);
-    if (uniform(g, 0.0, 1.0) < o.wall_share) {
+    // No draw when no block goes against a wall, so that such layouts do not depend on it.
+    if (o.wall_share > 0.0 && uniform(g, 0.0, 1.0) < o.wall_share) {
       switch (g() % 4U) {
         case 0:
           x = 0.0;

@@ -40,12 +40,13 @@ TEST(RandomTray, TheSameSeedGivesTheSameLayout) {
   EXPECT_EQ(a.name, "generated-7");
 }
 
-TEST(RandomTray, BlocksKeepTheRules) {
-  const RandomTrayOptions o;
+// Over seeds 1-60: the options' block count, sizes, spacing and start clearance; returns how
+// many blocks of how many lie against a wall.
+std::pair<int, int> check_rules(const RandomTrayOptions& o) {
   std::set<std::size_t> counts;
   int against_wall = 0, blocks = 0;
   for (unsigned seed = 1; seed <= 60; ++seed) {
-    const World w = random_tray(seed);
+    const World w = random_tray(seed, o);
     counts.insert(w.obstacles.size());
     EXPECT_GE(static_cast<int>(w.obstacles.size()), o.min_blocks) << seed;
     EXPECT_LE(static_cast<int>(w.obstacles.size()), o.max_blocks) << seed;
@@ -61,14 +62,38 @@ TEST(RandomTray, BlocksKeepTheRules) {
       const double sx = std::max({0.0, b.x0 - 0.035, 0.035 - b.x1});
       const double sy = std::max({0.0, b.y0 - 0.035, 0.035 - b.y1});
       EXPECT_GE(std::hypot(sx, sy), o.start_clear_m) << seed;
-      if (b.x0 == 0.0 || b.y0 == 0.0 || b.x1 == o.side_m || b.y1 == o.side_m) ++against_wall;
+      const bool walled = b.x0 == 0.0 || b.y0 == 0.0 || b.x1 == o.side_m || b.y1 == o.side_m;
+      if (walled) {
+        ++against_wall;
+      } else {
+        EXPECT_GE(std::min({b.x0, b.y0, o.side_m - b.x1, o.side_m - b.y1}), o.spacing_m) << seed;
+      }
       for (std::size_t k = 0; k < i; ++k)
         EXPECT_GE(gap(b, bounds(w.obstacles[k])), o.spacing_m) << seed;
     }
   }
-  EXPECT_GE(counts.size(), 4U);  // the block count varies
+  EXPECT_GE(counts.size(), std::min<std::size_t>(4, o.max_blocks - o.min_blocks + 1));
+  return {against_wall, blocks};
+}
+
+TEST(RandomTray, BlocksKeepTheRules) {
+  const auto [against_wall, blocks] = check_rules({});
   EXPECT_GT(against_wall, blocks / 10);
   EXPECT_LT(against_wall, blocks / 2);
+}
+
+// The planner layout tests' options (tests/planner/test_layouts.cpp): none against a wall.
+TEST(RandomTray, OptionsWithNoWallShareKeepEveryBlockOffTheWalls) {
+  RandomTrayOptions o;
+  o.max_blocks = 5;
+  o.min_block_m = 0.06;
+  o.max_block_m = 0.14;
+  o.spacing_m = 0.07;
+  o.wall_share = 0.0;
+  o.start_clear_m = 0.08;
+  const auto [against_wall, blocks] = check_rules(o);
+  EXPECT_EQ(against_wall, 0);
+  EXPECT_GT(blocks, 60 * 2);
 }
 
 TEST(RandomTray, ItsWorldFileReadsBack) {

@@ -3,8 +3,8 @@
 // a gap narrower than the robot, non-rectilinear polygons. Each run must end on its own (not at
 // the budget), cover the reachable floor and not drive the body into things beyond touching.
 //
-// The generator is deterministic: std::mt19937 with fixed seeds, and its raw 32-bit output
-// turned into numbers here (the std:: distributions differ between standard libraries).
+// The random blocks are config::random_tray's (the same layout for a seed on every platform)
+// under this file's options; the other layouts are drawn here.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,7 +13,6 @@
 #include <cstdio>
 #include <numbers>
 #include <ostream>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -34,17 +33,9 @@ constexpr double kBlockSpacing = 0.07;  // between random blocks and from the wa
 // ---------------------------------------------------------------------------------------------
 // Generator
 
-struct Box {
-  double x0, y0, x1, y1;
-};
-
 // Counter-clockwise rectangle.
 config::Polygon rect(double x, double y, double w, double h) {
   return {{x, y}, {x + w, y}, {x + w, y + h}, {x, y + h}};
-}
-
-config::Polygon rect(const Box& b) {
-  return rect(b.x0, b.y0, b.x1 - b.x0, b.y1 - b.y0);
 }
 
 // Regular polygon, counter-clockwise, first vertex at angle `phase_rad` from +x.
@@ -57,25 +48,6 @@ config::Polygon regular(double cx, double cy, double r, int n, double phase_rad)
   return p;
 }
 
-// Euclidean distance between two axis-aligned boxes (0 when they touch or overlap).
-double box_gap(const Box& a, const Box& b) {
-  const double dx = std::max({0.0, a.x0 - b.x1, b.x0 - a.x1});
-  const double dy = std::max({0.0, a.y0 - b.y1, b.y0 - a.y1});
-  return std::hypot(dx, dy);
-}
-
-// Distance from a point to a box (0 inside).
-double point_gap(double x, double y, const Box& b) {
-  const double dx = std::max({0.0, b.x0 - x, x - b.x1});
-  const double dy = std::max({0.0, b.y0 - y, y - b.y1});
-  return std::hypot(dx, dy);
-}
-
-// Uniform in [lo, hi) from the engine's raw output, the same on every platform.
-double uniform(std::mt19937& g, double lo, double hi) {
-  return lo + (hi - lo) * (static_cast<double>(g()) / 4294967296.0);
-}
-
 config::World empty_tray(const std::string& name) {
   config::World w;
   w.name = name;
@@ -86,28 +58,18 @@ config::World empty_tray(const std::string& name) {
 }
 
 // 1. Two to five axis-aligned blocks, 6-14 cm a side, at least kBlockSpacing apart from each
-// other and from the walls, none within kStartClear of the start.
-std::vector<Box> random_boxes(unsigned seed) {
-  std::mt19937 g(seed);
-  const int n = 2 + static_cast<int>(g() % 4U);  // 2..5
-  std::vector<Box> boxes;
-  for (int attempt = 0; attempt < 10000 && static_cast<int>(boxes.size()) < n; ++attempt) {
-    const double w = uniform(g, 0.06, 0.14);
-    const double h = uniform(g, 0.06, 0.14);
-    const double x = uniform(g, kBlockSpacing, kTray - kBlockSpacing - w);
-    const double y = uniform(g, kBlockSpacing, kTray - kBlockSpacing - h);
-    const Box b{x, y, x + w, y + h};
-    if (point_gap(kStartX, kStartY, b) < kStartClear) continue;
-    const bool crowded = std::any_of(boxes.begin(), boxes.end(),
-                                     [&](const Box& o) { return box_gap(b, o) < kBlockSpacing; });
-    if (!crowded) boxes.push_back(b);
-  }
-  return boxes;
-}
-
+// other and from the walls, none within kStartClear of the start: config::random_tray's
+// generator (its rules are checked in tests/config) with these options.
 config::World random_blocks(unsigned seed) {
-  config::World w = empty_tray("random-blocks-" + std::to_string(seed));
-  for (const Box& b : random_boxes(seed)) w.obstacles.push_back(rect(b));
+  config::RandomTrayOptions o;
+  o.max_blocks = 5;
+  o.min_block_m = 0.06;
+  o.max_block_m = 0.14;
+  o.spacing_m = kBlockSpacing;
+  o.wall_share = 0.0;
+  o.start_clear_m = kStartClear;
+  config::World w = config::random_tray(seed, o);
+  w.name = "random-blocks-" + std::to_string(seed);
   return w;
 }
 
@@ -183,33 +145,6 @@ config::World diamond() {  // a 14 cm square turned by 45 degrees
 
 // ---------------------------------------------------------------------------------------------
 // Generator checks (no simulation)
-
-TEST(LayoutGenerator, RandomBlocksKeepTheirSpacing) {
-  for (unsigned seed = 1; seed <= 50; ++seed) {
-    const std::vector<Box> boxes = random_boxes(seed);
-    ASSERT_GE(boxes.size(), 2U) << "seed " << seed;
-    ASSERT_LE(boxes.size(), 5U) << "seed " << seed;
-    for (std::size_t i = 0; i < boxes.size(); ++i) {
-      const Box& b = boxes[i];
-      EXPECT_GE(b.x1 - b.x0, 0.06);
-      EXPECT_LE(b.x1 - b.x0, 0.14);
-      EXPECT_GE(b.y1 - b.y0, 0.06);
-      EXPECT_LE(b.y1 - b.y0, 0.14);
-      EXPECT_GE(b.x0, kBlockSpacing);
-      EXPECT_GE(b.y0, kBlockSpacing);
-      EXPECT_LE(b.x1, kTray - kBlockSpacing + 1e-12);
-      EXPECT_LE(b.y1, kTray - kBlockSpacing + 1e-12);
-      EXPECT_GE(point_gap(kStartX, kStartY, b), kStartClear);
-      for (std::size_t j = i + 1; j < boxes.size(); ++j)
-        EXPECT_GE(box_gap(b, boxes[j]), kBlockSpacing) << "seed " << seed;
-    }
-  }
-  // Fixed seeds give fixed layouts.
-  const std::vector<Box> a = random_boxes(7);
-  const std::vector<Box> b = random_boxes(7);
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].x0, b[i].x0);
-}
 
 TEST(LayoutGenerator, PolygonsAreCounterClockwise) {
   for (const config::World& w : {pentagon(), diamond(), wall_blocks()}) {
