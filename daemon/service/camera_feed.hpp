@@ -6,10 +6,10 @@
 // "sim" is the rendered camera of replay mode: the renderer draws the robot where the built-in
 // emulator says it truly is (true_position(), a mutex-guarded copy the emulator's thread keeps,
 // the one the service reads for trace.jsonl), one frame every 1/sim_fps of simulated time.
-// A lockstep run waits while the map is more than two frames behind the robot (behind()), so
-// every frame is taken however loaded the machine; a run on a clock of its own does not wait:
-// when it goes faster than the renderer, frames are taken at the latest true pose and so grow
-// sparser in simulated time.
+// Frames are taken at the latest true pose: when the run goes faster than the renderer, they
+// grow sparser in simulated time. A lockstep run waits while the map is more than two frames
+// behind the robot (behind()), so they are never sparser than that, however loaded the
+// machine; a run on a clock of its own does not wait.
 //
 // Reference frame (eq. 2), by priority: camera.reference (a file, read at construction), the
 // last one captured with capture_reference(), a fresh frame at the run's start; for "sim" the
