@@ -4,4 +4,4 @@ coverd_test(test_config SINGLE_THREADED
           ${PROJECT_SOURCE_DIR}/tests/fuzz/world_fuzz_body.cpp
   DEPS coverd_config)
 # The fuzz bodies and the corpus replay helper live with the fuzz targets.
-target_include_directories(test_config PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz)
+target_include_directories(test_config PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz ${PROJECT_SOURCE_DIR}/tests)

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "config/random_world.hpp"
+#include "support/layout_options.hpp"
 
 namespace coverd::config {
 namespace {
@@ -84,14 +85,7 @@ TEST(RandomTray, BlocksKeepTheRules) {
 
 // The planner layout tests' options (tests/planner/test_layouts.cpp): none against a wall.
 TEST(RandomTray, OptionsWithNoWallShareKeepEveryBlockOffTheWalls) {
-  RandomTrayOptions o;
-  o.max_blocks = 5;
-  o.min_block_m = 0.06;
-  o.max_block_m = 0.14;
-  o.spacing_m = 0.07;
-  o.wall_share = 0.0;
-  o.start_clear_m = 0.08;
-  const auto [against_wall, blocks] = check_rules(o);
+  const auto [against_wall, blocks] = check_rules(testing::layout_test_blocks());
   EXPECT_EQ(against_wall, 0);
   EXPECT_GT(blocks, 60 * 2);
 }

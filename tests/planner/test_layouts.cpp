@@ -19,16 +19,15 @@
 #include "config/random_world.hpp"
 #include "config/world.hpp"
 #include "daemon/sim_run.hpp"
+#include "support/layout_options.hpp"
 #include "support/sanitizers.hpp"
 
 namespace coverd::daemon {
 namespace {
 
-constexpr double kTray = 0.75;          // 75 x 75 cm tray
-constexpr double kStartX = 0.035;       // start pose, kept free
-constexpr double kStartY = 0.035;       //
-constexpr double kStartClear = 0.08;    // no obstacle closer than this to the start point
-constexpr double kBlockSpacing = 0.07;  // between random blocks and from the walls (robot 53 mm)
+constexpr double kTray = 0.75;     // 75 x 75 cm tray
+constexpr double kStartX = 0.035;  // start pose, kept free
+constexpr double kStartY = 0.035;  //
 
 // ---------------------------------------------------------------------------------------------
 // Generator
@@ -57,18 +56,11 @@ config::World empty_tray(const std::string& name) {
   return w;
 }
 
-// 1. Two to five axis-aligned blocks, 6-14 cm a side, at least kBlockSpacing apart from each
-// other and from the walls, none within kStartClear of the start: config::random_tray's
-// generator (its rules are checked in tests/config) with these options.
+// 1. Two to five axis-aligned blocks, 6-14 cm a side, at least 7 cm apart from each other and
+// from the walls, none within 8 cm of the start: config::random_tray's generator with the
+// options of tests/support/layout_options.hpp (tests/config checks its rules for them).
 config::World random_blocks(unsigned seed) {
-  config::RandomTrayOptions o;
-  o.max_blocks = 5;
-  o.min_block_m = 0.06;
-  o.max_block_m = 0.14;
-  o.spacing_m = kBlockSpacing;
-  o.wall_share = 0.0;
-  o.start_clear_m = kStartClear;
-  config::World w = config::random_tray(seed, o);
+  config::World w = config::random_tray(seed, testing::layout_test_blocks());
   w.name = "random-blocks-" + std::to_string(seed);
   return w;
 }
