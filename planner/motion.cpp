@@ -10,6 +10,7 @@
 namespace coverd::planner {
 
 using detail::deg;
+using detail::held_turn;
 using detail::kPi;
 using detail::wrap;
 
@@ -321,7 +322,7 @@ WheelSpeeds Planner::run(Action& a) {
 
   switch (a.kind) {
     case Kind::Turn: {
-      const double e = wrap(a.heading - th_);
+      const double e = held_turn(wrap(a.heading - th_), a.turn_way);
       if (std::abs(e) < 0.004) {
         if (++settle_ >= 3) {  // let the wheels stop, so the next action starts straight
           settle_ = 0;
@@ -397,7 +398,7 @@ WheelSpeeds Planner::run(Action& a) {
         outcome_ = Outcome::Reached;
         return {};
       }
-      const double e = wrap(std::atan2(dy, dx) - th_);
+      const double e = held_turn(wrap(std::atan2(dy, dx) - th_), a.turn_way);
       if (dist < 0.01 && std::abs(e) > 1.2) {  // close and behind: good enough
         outcome_ = Outcome::Reached;
         return {};

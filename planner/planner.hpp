@@ -196,6 +196,7 @@ class Planner {
     int reach_dir = 0;
     double reach = 0.0;
     bool aligned = false;  // Goto: heading settled on the target
+    int turn_way = 0;      // Turn, Goto: the way a turn of over a quarter goes, once begun
   };
 
   // Sensing (motion.cpp).
