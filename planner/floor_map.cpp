@@ -135,6 +135,28 @@ int FloorMap::open_beyond_x(double x_from_m, double x_to_m, double y0_m, double 
   return open_runs(j0, j1, col(x_from_m), col(x_to_m), false);
 }
 
+std::optional<double> FloorMap::first_open_row(double x0_m, double x1_m, double y_from_m,
+                                               double y_to_m, int min_cells) const {
+  const int i0 = std::max(0, col(std::min(x0_m, x1_m))),
+            i1 = std::min(n_ - 1, col(std::max(x0_m, x1_m)));
+  const int from = row(y_from_m), to = row(y_to_m), step = to >= from ? 1 : -1;
+  std::vector<bool> closed(static_cast<std::size_t>(std::max(0, i1 - i0 + 1)), false);
+  for (int j = from;; j += step) {
+    int n = 0;
+    for (int i = i0; i <= i1; ++i) {
+      const auto c = static_cast<std::size_t>(i - i0);
+      if (closed[c]) continue;
+      if (has(i, j, kObstacle)) {
+        closed[c] = true;
+      } else if (open_floor(i, j)) {
+        ++n;
+      }
+    }
+    if (n >= min_cells) return y_of(j);
+    if (j == to) return std::nullopt;
+  }
+}
+
 int FloorMap::gain_at(double x_m, double y_m, double radius_m) const {
   const int j0 = std::max(0, row(y_m - radius_m)), j1 = std::min(n_ - 1, row(y_m + radius_m));
   const double r2 = radius_m * radius_m;

@@ -65,6 +65,11 @@ class FloorMap {
   // The same along rows: open floor cells of the rows between y0 and y1, counted from x_from
   // towards x_to, stopping in each row at the first obstacle cell.
   int open_beyond_x(double x_from_m, double x_to_m, double y0_m, double y1_m) const;
+  // The first row from y_from towards y_to (the y of its centre) holding at least min_cells
+  // open floor cells among the columns between x0 and x1, a column counting up to its first
+  // obstacle cell; nullopt if no row does.
+  std::optional<double> first_open_row(double x0_m, double x1_m, double y_from_m, double y_to_m,
+                                       int min_cells) const;
   // Open, seen floor cells within radius_m of (x, y): what a disc there would add.
   int gain_at(double x_m, double y_m, double radius_m) const;
   // An obstacle cell within radius_m of (x, y), and at most max_dx_m from it in x.

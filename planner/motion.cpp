@@ -365,7 +365,7 @@ WheelSpeeds Planner::run(Action& a) {
         if (gap < 1.0) {
           const double hug = y_ + a.dir * (gap - stop_gap());
           // Not past a spacing from the strip before (the first move, down to a wall, has none).
-          const bool within = bootstrap_ || (hug - a.start) * a.dir <= max_spacing_ + 1e-9;
+          const bool within = bootstrap_ || (hug - a.start) * a.dir <= max_spacing_ + a.skip + 1e-9;
           if (within && (hug - a.target) * a.dir > 0.0) a.target = hug;
         }
         const double remaining = (a.target - y_) * a.dir;

@@ -210,11 +210,32 @@ void Planner::after_strip(int dir) {
     const int open = m.open_beyond(x_a, x_b, y_a, y_b, y_);
     const double box_cells = std::abs((x_a - x_b) * (y_b - y_a)) / (m.cell() * m.cell());
     if (open < std::max(6.0, (v == vdir_ ? 0.1 : 0.25) * box_cells)) continue;
+    // A shift the map cuts short here, where a full one has room farther back along the
+    // strip: an obstacle's face across the end, not a wall across the whole band. The strip
+    // in the band is better placed from travel there than squeezed in beside this one.
+    if (std::abs(shift_room(x_, v, y_next) - y_) < 0.3 * spacing_ && room_back(dir, v, y_next))
+      continue;
     vdir_ = v;
-    push_shift(v, y_next, -dir);
+    const double skip = covered_beside(v);
+    push_shift(v, y_next + v * skip, -dir);
+    queue_.back().skip = skip;
     return;
   }
   plan_travel();
+}
+
+double Planner::covered_beside(int v) const {
+  // Floor already covered beside this strip along all of it (a strip swept there before): the
+  // next strip goes that much farther, its band beside the covered edge with the usual
+  // overlap, instead of sweeping the covered band again.
+  const FloorMap& m = *map_;
+  const double edge = y_ + v * (cover_r_ + 0.5 * m.cell());
+  const auto open = m.first_open_row(last_.tx, x_, edge, edge + v * max_spacing_, 2);
+  if (!open) return 0.0;
+  // The last covered cell's centre: the covered floor reaches at least that far.
+  const double covered_to = *open - v * m.cell();
+  const double extra = (covered_to - edge) * v;
+  return extra > m.cell() ? extra : 0.0;
 }
 
 void Planner::after_shift(const Action& shift) {
@@ -223,7 +244,7 @@ void Planner::after_shift(const Action& shift) {
     // The strip may follow a wall beside no farther than a spacing from the strip before, or
     // than where the shift ended if that is farther (it hugged a wall ahead).
     const int reach_dir = bootstrap_ ? 0 : shift.dir;
-    const double reach = shift.start + shift.dir * max_spacing_;
+    const double reach = shift.start + shift.dir * (max_spacing_ + shift.skip);
     bootstrap_ = false;
     push_strip(shift.next_dir, reach_dir, (y_ - reach) * shift.dir > 0.0 ? y_ : reach);
     // Stopped by something across the move: hold the strip a little off it, never into it
@@ -442,7 +463,15 @@ void Planner::push_strip(int dir, int reach_dir, double reach) {
   queue_.push_back(s);
 }
 
-void Planner::push_shift(int v, double target_y, int next_dir) {
+bool Planner::room_back(int dir, int v, double y_next) const {
+  // Somewhere along the strip just swept (up to 30 cm back), a shift to y_next has room.
+  const double swept = std::abs(x_ - last_.tx);
+  for (double d = 2.0 * p_.radius_m; d <= std::min(swept, 0.3); d += 0.01)
+    if (std::abs(shift_room(x_ - dir * d, v, y_next) - y_next) < 0.5 * map_->cell()) return true;
+  return false;
+}
+
+double Planner::shift_room(double x, int v, double target_y) const {
   // Never into floor the map already knows the centre cannot reach (an obstacle seen within a
   // radius): the move would end against it, maybe at a corner no beam sees.
   const FloorMap& m = *map_;
@@ -452,12 +481,13 @@ void Planner::push_shift(int v, double target_y, int next_dir) {
   // its wall up to half a cell inside the free side, and IR noise scatters it more (cells of
   // the wall beside clipped shifts along it to a few millimetres).
   const double beside = p_.radius_m - p_.shift_beside_m;
-  for (double y = y_ + v * 2.0 * m.cell(); (target_y - y) * v > 0.0; y += v * step) {
-    if (m.obstacle_within(x_, y, clear, beside)) {
-      target_y = y - v * step;
-      break;
-    }
-  }
+  for (double y = y_ + v * 2.0 * m.cell(); (target_y - y) * v > 0.0; y += v * step)
+    if (m.obstacle_within(x, y, clear, beside)) return y - v * step;
+  return target_y;
+}
+
+void Planner::push_shift(int v, double target_y, int next_dir) {
+  target_y = shift_room(x_, v, target_y);
   mode_ = Mode::Boundary;
   Action s;
   s.kind = Kind::Shift;

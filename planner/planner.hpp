@@ -191,6 +191,7 @@ class Planner {
     double start = 0.0;         // Shift: y where it began
     double tx = 0.0, ty = 0.0;  // Goto target; Back: where it began
     int next_dir = 1;           // Shift: the strip that follows
+    double skip = 0.0;          // Shift: covered floor passed over beyond a spacing
     // Strip: beyond `reach` (towards reach_dir; 0: no limit) a gap would open to the floor
     // covered behind; the hold, following a wall beside, stops there.
     int reach_dir = 0;
@@ -236,6 +237,7 @@ class Planner {
   void watch_sides();
   void after_strip(int dir);
   void after_shift(const Action& shift);
+  double covered_beside(int v) const;  // covered floor beyond this strip's band towards v
   void at_target();
   void plan_travel();
   void watchdog();
@@ -243,6 +245,8 @@ class Planner {
   void push_turn(double heading);
   void push_strip(int dir, int reach_dir = 0, double reach = 0.0);
   void push_shift(int v, double target_y, int next_dir);
+  double shift_room(double x, int v, double target_y) const;  // where a shift at x must stop
+  bool room_back(int dir, int v, double y_next) const;        // a full shift along the strip behind
   void add_landmark(LandmarkKind kind, double x, double y, EdgeKind via);
   void begin_subregion();
   void end_subregion();

@@ -95,6 +95,31 @@ TEST(FloorMap, OpenBeyondCanCountOnlyBesideWhereTheRobotSwept) {
   EXPECT_EQ(beside, m.open_beyond(m.x_of(first), 0.25, 0.13, 0.18));
 }
 
+TEST(FloorMap, FirstOpenRowSkipsTheCoveredBandAndStopsColumnsAtObstacles) {
+  FloorMap m(0.0, 0.0, 0.005, 0.5, 0.025);
+  // Two strips' swaths along y 0.1 and 0.15, from x 0.1 to 0.3: covered up to about y 0.176.
+  for (double x = 0.1; x <= 0.3; x += 0.005) {
+    m.cover_disc(x, 0.1, 0.026);
+    m.cover_disc(x, 0.15, 0.026);
+  }
+  const auto open = m.first_open_row(0.12, 0.28, 0.13, 0.3, 2);
+  ASSERT_TRUE(open.has_value());
+  EXPECT_GT(*open, 0.17);
+  EXPECT_LT(*open, 0.185);
+  EXPECT_TRUE(m.open_floor(m.col(0.2), m.row(*open)));
+  EXPECT_FALSE(m.open_floor(m.col(0.2), m.row(*open - m.cell())));
+  // Downwards from inside the band: the first open row is below the lower swath.
+  const auto below = m.first_open_row(0.12, 0.28, 0.12, 0.0, 2);
+  ASSERT_TRUE(below.has_value());
+  EXPECT_LT(*below, 0.075);
+  // A face across every column before the open floor: nothing beyond it counts.
+  for (double x = 0.1; x <= 0.3; x += 0.0025) m.mark_obstacle(x, 0.178);
+  const auto walled = m.first_open_row(0.12, 0.28, 0.13, 0.3, 2);
+  EXPECT_FALSE(walled.has_value());
+  // Within the covered band: no open row.
+  EXPECT_FALSE(m.first_open_row(0.12, 0.28, 0.13, 0.17, 2).has_value());
+}
+
 TEST(FloorMap, OutsideIsObstacleAndBlocked) {
   FloorMap m(0.0, 0.0, 0.005, 0.1, 0.025);
   EXPECT_TRUE(m.has(-1, 0, FloorMap::kObstacle));

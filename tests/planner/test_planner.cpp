@@ -91,18 +91,18 @@ TEST_P(WorldRun, DefaultNoise) {
 }
 
 // Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.35, 1.063;
-// 98.19, 1.110. One block 99.25, 1.079; 98.18, 1.162. Paper tray 98.20, 1.209; 97.06, 1.213.
-// Five blocks 98.05, 1.525; 97.26, 1.391. Five blocks' ideal E was 1.374 before the planner
-// stopped on corners it knows in the beams' blind spot: its belief no longer drifts by 28 mm
-// there, and its travel order changed (0.9 m more travel); over 24 generated layouts the ideal
-// E went from 1.367 to 1.314. The ideal obstacle runs' E moves either way with the
-// travel order, which a small change in the heading fixes reshuffles. One block is held to the
-// issue's targets with ideal sensing (99 % and 1.12), and to its E target with noise.
+// 98.19, 1.110. One block 99.25, 1.079; 98.11, 1.169. Paper tray 98.26, 1.159; 97.39, 1.190.
+// Five blocks 98.36, 1.442; 97.19, 1.397. The paper tray's ideal E was 1.209 and five blocks'
+// 1.525 before a strip's neighbour was placed beside floor already covered beyond it, and a
+// shift an obstacle's face cuts short at a strip's end was left to travel (planner/DESIGN.md).
+// The ideal obstacle runs' E moves either way with the travel order, which a small change in
+// the heading fixes reshuffles. One block is held to the targets with ideal sensing
+// (99 % and 1.12), and to its E target with noise.
 INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
                          ::testing::Values(WorldCase{"open-tray", 99.0, 1.08, 97.0, 1.16},
                                            WorldCase{"one-block", 99.0, 1.12, 97.0, 1.25},
-                                           WorldCase{"paper-tray", 98.0, 1.26, 95.0, 1.30},
-                                           WorldCase{"five-blocks", 97.0, 1.56, 96.0, 1.50}),
+                                           WorldCase{"paper-tray", 98.0, 1.20, 95.0, 1.30},
+                                           WorldCase{"five-blocks", 97.5, 1.48, 96.0, 1.50}),
                          [](const ::testing::TestParamInfo<WorldCase>& i) {
                            std::string n = i.param.world;
                            for (char& ch : n)
