@@ -134,6 +134,7 @@ void Planner::finish(const Action& a, Outcome outcome) {
   switch (a.kind) {
     case Kind::Strip: {
       last_dir_ = a.dir;
+      last_strip_x0_ = a.tx;
       if (!subregions_.empty()) {
         Subregion& s = subregions_.back();
         s.strips += 1;
@@ -230,7 +231,7 @@ double Planner::covered_beside(int v) const {
   // overlap, instead of sweeping the covered band again.
   const FloorMap& m = *map_;
   const double edge = y_ + v * (cover_r_ + 0.5 * m.cell());
-  const auto open = m.first_open_row(last_.tx, x_, edge, edge + v * max_spacing_, 2);
+  const auto open = m.first_open_row(last_strip_x0_, x_, edge, edge + v * max_spacing_, 2);
   if (!open) return 0.0;
   // The last covered cell's centre: the covered floor reaches at least that far.
   const double covered_to = *open - v * m.cell();
@@ -465,7 +466,7 @@ void Planner::push_strip(int dir, int reach_dir, double reach) {
 
 bool Planner::room_back(int dir, int v, double y_next) const {
   // Somewhere along the strip just swept (up to 30 cm back), a shift to y_next has room.
-  const double swept = std::abs(x_ - last_.tx);
+  const double swept = std::abs(x_ - last_strip_x0_);
   for (double d = 2.0 * p_.radius_m; d <= std::min(swept, 0.3); d += 0.01)
     if (std::abs(shift_room(x_ - dir * d, v, y_next) - y_next) < 0.5 * map_->cell()) return true;
   return false;

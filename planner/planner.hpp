@@ -274,6 +274,7 @@ class Planner {
   int vdir_ = 1;                     // the current zigzag's direction across the strips
   int sweep_dir_ = 1;                // the whole sweep's direction across the strips
   int last_dir_ = 1;
+  double last_strip_x0_ = 0.0;  // where the last strip began (after a failed shift, last_ is that)
   double residual_l_ = 0.0, residual_r_ = 0.0;  // sigma-delta of the integer wheel units
   int settle_ = 0;
   struct Diagonal {
