@@ -46,27 +46,38 @@ double Planner::ir_sigma(int sensor) const {
   return (rel * v + 0.5) * metres_per_unit;
 }
 
-double Planner::gap_ahead() const {
+double Planner::gap_ahead(double skew) const {
   // The reflection may come from anywhere across the beam (half-angle ir_half_angle_deg): each
   // forward sensor's reading is tried along its axis and its two edges. On a front beam's axis,
   // a surface inside the swept band is taken as a face square to the motion (the tray is
   // rectilinear); elsewhere as a corner point, which the disc meets sqrt(r^2 - y^2) before its
   // centre does.
   // A point no nearer the axis than the wall a side sensor sees is that wall, not an obstacle.
+  // The face is square to the axis the move holds, which the heading may be `skew` off while
+  // steering back to its line: the disc meets the face at the point along the face's normal,
+  // not straight ahead (at 7 degrees, a front beam's reading put the face 0.7 mm too far, and
+  // a shift ran into the face of a block).
   const double r = p_.radius_m;
+  const double cos_skew = std::cos(skew), sin_skew = std::sin(skew);
   const double left_wall = side_wall_offset(0), right_wall = side_wall_offset(5);
   double gap = kNone;
   // How far ahead the front beams see a surface, on their axes: a diagonal beam's surface is the
   // same one only if it lies no nearer than that (less front_match_m). Nearer, the front beams
   // look past it (the side face of a block the strip is about to pass, which the front beam
   // on that side sees only faintly, farther on), and the diagonal beam is taken at its word.
+  // Only where both front beams see a surface: one alone sees an edge (the corner of a face
+  // across the band's side), and a beam the edge lights in part reads it farther than it is
+  // (ideal five blocks ran onto a block's corner that a diagonal beam saw 8 mm nearer).
   double front_ahead = kNone;
+  int front_seeing = 0;
   for (const int i : {2, 3}) {
     const double d = ir_distance(i);
     if (d >= kNone) continue;
+    ++front_seeing;
     const IrSensorPose& s = p_.ir_sensors[static_cast<std::size_t>(i)];
     front_ahead = std::min(front_ahead, s.x_m + d * std::cos(deg(s.theta_deg)));
   }
+  if (front_seeing < 2) front_ahead = kNone;
   for (int i = 1; i <= 4; ++i) {
     const double d = ir_distance(i);
     if (d >= kNone) continue;
@@ -90,7 +101,8 @@ double Planner::gap_ahead() const {
       // its word: a corner that may reach into the band where no front beam looks.
       const bool front_sees = front_ahead < px + p_.front_match_m;
       const bool face = spread == 0.0 && (i == 2 || i == 3 || !front_sees);
-      gap = std::min(gap, face ? px - r : px - std::sqrt(r * r - py * py));
+      const double face_gap = (px * cos_skew - py * sin_skew - r) / cos_skew;
+      gap = std::min(gap, face ? face_gap : px - std::sqrt(r * r - py * py));
     }
   }
   return gap;
@@ -312,7 +324,11 @@ double Planner::open_run_ahead(int dir) const {
     if (empty_run == 3) stop_k = k;
   }
   if (stop_k < 0) return 1.0;
-  return std::max(0.0, (stop_k - 2) * cell);
+  // Measured from the disc's front, not from its cell: counted in whole cells, the run stayed a
+  // cell long while the front crossed that cell and then fell to nothing, and the robot, still
+  // at speed, coasted 7 mm on (into the corner of a block on ideal five blocks).
+  const double into_cell = dir * (x_ + dir * cover_r_ - m.x_of(i_front)) + 0.5 * cell;
+  return std::max(0.0, (stop_k - 2) * cell - into_cell);
 }
 
 WheelSpeeds Planner::run(Action& a) {
@@ -338,7 +354,7 @@ WheelSpeeds Planner::run(Action& a) {
       const bool strip = a.kind == Kind::Strip;
       const double e = wrap(a.heading - th_);
       if (std::abs(e) > 0.2) return rotate(e);
-      const double gap = gap_ahead();
+      const double gap = gap_ahead(-e);
       if (gap <= stop_gap() || stalled() || blind_contact_) {
         outcome_ = Outcome::Blocked;
         return {};
@@ -365,8 +381,14 @@ WheelSpeeds Planner::run(Action& a) {
         if (gap < 1.0) {
           const double hug = y_ + a.dir * (gap - stop_gap());
           // Not past a spacing from the strip before (the first move, down to a wall, has none).
-          const bool within = bootstrap_ || (hug - a.start) * a.dir <= max_spacing_ + a.skip + 1e-9;
-          if (within && (hug - a.target) * a.dir > 0.0) a.target = hug;
+          const bool within = bootstrap_ || (hug - a.limit) * a.dir <= 1e-9;
+          // It then ends against the wall (Blocked), so the robot backs off before turning:
+          // ended as reached, half a millimetre short, it coasted on into the wall and turned
+          // there, its wheels pushing.
+          if (within && (hug - a.target) * a.dir > 0.0) {
+            a.target = hug + a.dir * 0.001;
+            a.hug = true;
+          }
         }
         const double remaining = (a.target - y_) * a.dir;
         if (remaining < 0.0005) {

@@ -218,8 +218,7 @@ void Planner::after_strip(int dir) {
       continue;
     vdir_ = v;
     const double skip = covered_beside(v);
-    push_shift(v, y_next + v * skip, -dir);
-    queue_.back().skip = skip;
+    push_shift(v, y_next + v * skip, -dir, skip);
     return;
   }
   plan_travel();
@@ -241,13 +240,12 @@ double Planner::covered_beside(int v) const {
 
 void Planner::after_shift(const Action& shift) {
   const double moved = std::abs(y_ - shift.start);
-  if (bootstrap_ || last_outcome_ == Outcome::Reached || moved >= 0.003) {
-    // The strip may follow a wall beside no farther than a spacing from the strip before, or
-    // than where the shift ended if that is farther (it hugged a wall ahead).
+  if (bootstrap_ || last_outcome_ == Outcome::Reached || shift.hug || moved >= 0.003) {
+    // The strip may follow a wall beside no farther than the shift's limit (a spacing from the
+    // strip before), or than where the shift ended if that is farther (it hugged a wall ahead).
     const int reach_dir = bootstrap_ ? 0 : shift.dir;
-    const double reach = shift.start + shift.dir * (max_spacing_ + shift.skip);
     bootstrap_ = false;
-    push_strip(shift.next_dir, reach_dir, (y_ - reach) * shift.dir > 0.0 ? y_ : reach);
+    push_strip(shift.next_dir, reach_dir, (y_ - shift.limit) * shift.dir > 0.0 ? y_ : shift.limit);
     // Stopped by something across the move: hold the strip a little off it, never into it
     // (a corner it stopped at may be out of every beam's sight).
     if (last_outcome_ == Outcome::Blocked) queue_.back().hold -= shift.dir * keep_gap();
@@ -487,7 +485,7 @@ double Planner::shift_room(double x, int v, double target_y) const {
   return target_y;
 }
 
-void Planner::push_shift(int v, double target_y, int next_dir) {
+void Planner::push_shift(int v, double target_y, int next_dir, double skip) {
   target_y = shift_room(x_, v, target_y);
   mode_ = Mode::Boundary;
   Action s;
@@ -497,6 +495,7 @@ void Planner::push_shift(int v, double target_y, int next_dir) {
   s.hold = x_;
   s.start = y_;
   s.target = target_y;
+  s.limit = y_ + v * (max_spacing_ + skip);
   s.next_dir = next_dir;
   push_turn(s.heading);
   queue_.push_back(s);

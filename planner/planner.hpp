@@ -187,22 +187,25 @@ class Planner {
     double heading = 0.0;       // Turn; Strip and Shift: the axis heading
     int dir = 1;                // Strip: +1 towards +x; Shift: +1 towards +y
     double hold = 0.0;          // Strip: y held; Shift: x held
-    double target = 0.0;        // Shift: y to reach; Back: how far
+    double target = 0.0;        // Shift: y to reach; Back: how far; Strip: at most (0: no limit)
     double start = 0.0;         // Shift: y where it began
     double tx = 0.0, ty = 0.0;  // Goto target; Back: where it began
     int next_dir = 1;           // Shift: the strip that follows
-    double skip = 0.0;          // Shift: covered floor passed over beyond a spacing
+    // Shift: the farthest y it may be carried on to a wall across, and the strip after it may
+    // follow a wall beside to, with no gap to the floor covered behind.
+    double limit = 0.0;
     // Strip: beyond `reach` (towards reach_dir; 0: no limit) a gap would open to the floor
     // covered behind; the hold, following a wall beside, stops there.
     int reach_dir = 0;
     double reach = 0.0;
     bool aligned = false;  // Goto: heading settled on the target
+    bool hug = false;      // Shift: carried on to a wall across, it ends against it
     int turn_way = 0;      // Turn, Goto: the way a turn of over a quarter goes, once begun
   };
 
   // Sensing (motion.cpp).
   double ir_distance(int sensor) const;       // metres from the sensor, or a large value
-  double gap_ahead() const;                   // free travel of the disc straight ahead
+  double gap_ahead(double skew = 0.0) const;  // free travel of the disc straight ahead
   bool blind_contact() const;                 // on a known corner between the beams
   double side_clearance(int sign) const;      // wall distance from the centre towards +-y
   double side_wall_offset(int sensor) const;  // lateral distance of what sensor 0 or 5 sees
@@ -244,7 +247,7 @@ class Planner {
   bool shift_failed_near(double x, double y, int v) const;
   void push_turn(double heading);
   void push_strip(int dir, int reach_dir = 0, double reach = 0.0);
-  void push_shift(int v, double target_y, int next_dir);
+  void push_shift(int v, double target_y, int next_dir, double skip = 0.0);
   double shift_room(double x, int v, double target_y) const;  // where a shift at x must stop
   bool room_back(int dir, int v, double y_next) const;        // a full shift along the strip behind
   void add_landmark(LandmarkKind kind, double x, double y, EdgeKind via);

@@ -225,7 +225,7 @@ const LayoutCase kCases[] = {
     {"random_blocks_3", random_blocks_3, true, 93.0, 1.44},           // 97.32  1.338  3  431
     {"random_blocks_7", random_blocks_7, true, 93.0, 1.34},           // 97.97  1.241  1  393
     {"random_blocks_11", random_blocks_11, true, 93.0, 1.34},         // 98.08  1.240  3  354
-    {"random_blocks_7_noisy", random_blocks_7, false, 90.0, 1.30},    // 94.82  1.203 11  365
+    {"random_blocks_7_noisy", random_blocks_7, false, 90.0, 1.41},    // 96.01  1.307  3  398
     {"wall_blocks", wall_blocks, true, 95.0, 1.46},                   // 98.70  1.355  1  396
     {"two_rooms_middle", two_rooms_middle, true, 95.0, 1.28},         // 99.36  1.184  1  287
     {"two_rooms_middle_noisy", two_rooms_middle, false, 90.0, 1.31},  // 96.96  1.210  3  283
