@@ -369,7 +369,8 @@ WheelSpeeds Planner::run(Action& a) {
         // opens to the strip before.
         if (a.reach_dir != 0 && (a.hold - a.reach) * a.reach_dir > 0.0) a.hold = a.reach;
         off = -a.dir * (y_ - a.hold);
-        const double open = open_run_ahead(a.dir);
+        double open = open_run_ahead(a.dir);
+        if (a.target > 0.0) open = std::min(open, a.target - std::abs(x_ - a.tx));
         if (open <= 0.0005) {
           outcome_ = Outcome::Nothing;
           return {};

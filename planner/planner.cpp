@@ -200,6 +200,11 @@ void Planner::after_strip(int dir) {
   // zigzag came from (floor left behind it, such as the far side of an obstacle that the
   // sweep has just passed, is cheapest to take now), then on the side it is going; otherwise
   // travel.
+  if (to_corner_) {  // out of the start's corner: the first strip, back along the same row
+    to_corner_ = false;
+    push_strip(-dir);
+    return;
+  }
   const FloorMap& m = *map_;
   for (const int v : {-vdir_, vdir_}) {
     if (shift_failed_near(x_, y_, v)) continue;
@@ -241,11 +246,18 @@ double Planner::covered_beside(int v) const {
 void Planner::after_shift(const Action& shift) {
   const double moved = std::abs(y_ - shift.start);
   if (bootstrap_ || last_outcome_ == Outcome::Reached || shift.hug || moved >= 0.003) {
+    if (bootstrap_) {
+      // Into the corner first, if a wall is near behind the first strip: that corner's floor
+      // is otherwise left to a travel at the end (6 cm^2 where the robot starts 8 mm off it).
+      bootstrap_ = false;
+      to_corner_ = true;
+      push_strip(-shift.next_dir);
+      queue_.back().target = p_.corner_reach_m;
+      return;
+    }
     // The strip may follow a wall beside no farther than the shift's limit (a spacing from the
     // strip before), or than where the shift ended if that is farther (it hugged a wall ahead).
-    const int reach_dir = bootstrap_ ? 0 : shift.dir;
-    bootstrap_ = false;
-    push_strip(shift.next_dir, reach_dir, (y_ - shift.limit) * shift.dir > 0.0 ? y_ : shift.limit);
+    push_strip(shift.next_dir, shift.dir, (y_ - shift.limit) * shift.dir > 0.0 ? y_ : shift.limit);
     // Stopped by something across the move: hold the strip a little off it, never into it
     // (a corner it stopped at may be out of every beam's sight).
     if (last_outcome_ == Outcome::Blocked) queue_.back().hold -= shift.dir * keep_gap();
@@ -288,12 +300,19 @@ void Planner::at_target() {
     j = e;
   }
   double y_s = y_;
-  int limit = 0;  // the side the strip's band may not move to: a gap would open behind it
+  int limit = 0;          // the side the strip's band may not move to: a gap would open behind it
+  int away = 0;           // the side away from covered floor at the interval's edge, if it is
+  double farthest = 0.0;  // ... and the farthest the strip may go that way without a gap
   if (best_b >= best_a) {
     const double a = m.y_of(best_a) - 0.5 * cell, b = m.y_of(best_b) + 0.5 * cell;
     // Start beside the edge nearer the robot (it came over the covered floor there) and
     // zigzag away from it.
     const bool from_below = std::abs(y_ - a) <= std::abs(y_ - b);
+    const int edge_row = from_below ? best_a - 1 : best_b + 1;
+    if (m.inside(i, edge_row) && (m.at(i, edge_row) & FloorMap::kCovered) != 0) {
+      away = from_below ? 1 : -1;
+      farthest = from_below ? a - p_.overlap_m + cover_r_ : b + p_.overlap_m - cover_r_;
+    }
     if (b - a <= 2.0 * cover_r_) {
       y_s = 0.5 * (a + b);
     } else if (from_below) {
@@ -310,6 +329,9 @@ void Planner::at_target() {
   begin_subregion();
   if (std::abs(y_s - y_) > 0.002) {
     push_shift(sign_of(y_s - y_), y_s, dir);
+    // Carried on to a wall across, or following one beside, the strip keeps no gap behind.
+    if (away == queue_.back().dir)
+      queue_.back().limit = away * std::max(away * farthest, away * y_s);
   } else {
     // Placed against the covered floor behind it: it follows no wall beside away from it.
     push_strip(dir, limit, y_s);

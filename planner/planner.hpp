@@ -94,6 +94,7 @@ struct PlannerParams {
   double stall_backoff_m = 0.004;      // reverse this far out of a stall before the next move
   double stall_travel_m = 0.004;       // odometry travel over which a stall is judged
   double stuck_s = 40.0;               // no new coverage this long: give the current goal up
+  double corner_reach_m = 0.04;        // the start looks this far back along its row for a wall
 };
 
 struct Readings {
@@ -271,6 +272,7 @@ class Planner {
   bool done_ = false;
   bool started_ = false;
   bool bootstrap_ = false;  // the first move, down to a wall below
+  bool to_corner_ = false;  // the second: back along the row to a wall there, if near
   Action last_;             // the last strip, shift or travel leg that ended
   Outcome last_outcome_ = Outcome::Reached;
   std::array<bool, 2> side_wall_{};  // a wall beside (+y, -y) during the current strip

@@ -90,9 +90,9 @@ TEST_P(WorldRun, DefaultNoise) {
   EXPECT_LE(sum_e / n, c.max_e_noisy);
 }
 
-// Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.35, 1.063;
-// 98.19, 1.110. One block 99.25, 1.079; 98.11, 1.169. Paper tray 98.26, 1.159; 97.39, 1.190.
-// Five blocks 98.36, 1.442; 97.19, 1.397. The paper tray's ideal E was 1.209 and five blocks'
+// Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.41, 1.064;
+// 97.83, 1.081. One block 99.19, 1.083; 98.52, 1.203. Paper tray 98.56, 1.171; 97.37, 1.184.
+// Five blocks 97.80, 1.374; 96.57, 1.373. The paper tray's ideal E was 1.209 and five blocks'
 // 1.525 before a strip's neighbour was placed beside floor already covered beyond it, and a
 // shift an obstacle's face cuts short at a strip's end was left to travel (planner/DESIGN.md).
 // The ideal obstacle runs' E moves either way with the travel order, which a small change in
