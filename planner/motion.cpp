@@ -49,14 +49,12 @@ double Planner::ir_sigma(int sensor) const {
 double Planner::gap_ahead(double skew) const {
   // The reflection may come from anywhere across the beam (half-angle ir_half_angle_deg): each
   // forward sensor's reading is tried along its axis and its two edges. On a front beam's axis,
-  // a surface inside the swept band is taken as a face square to the motion (the tray is
-  // rectilinear); elsewhere as a corner point, which the disc meets sqrt(r^2 - y^2) before its
-  // centre does.
+  // a surface inside the swept band is taken as a face square to the axis the move holds (the
+  // tray is rectilinear); elsewhere as a corner point, which the disc meets sqrt(r^2 - y^2)
+  // before its centre does. The heading may be `skew` off that axis while it steers back to its
+  // line: the disc then meets the face along the face's normal, not straight ahead (at 7
+  // degrees a front beam's reading put the face 0.7 mm too far, and a shift ran into a block).
   // A point no nearer the axis than the wall a side sensor sees is that wall, not an obstacle.
-  // The face is square to the axis the move holds, which the heading may be `skew` off while
-  // steering back to its line: the disc meets the face at the point along the face's normal,
-  // not straight ahead (at 7 degrees, a front beam's reading put the face 0.7 mm too far, and
-  // a shift ran into the face of a block).
   const double r = p_.radius_m;
   const double cos_skew = std::cos(skew), sin_skew = std::sin(skew);
   const double left_wall = side_wall_offset(0), right_wall = side_wall_offset(5);
@@ -381,7 +379,8 @@ WheelSpeeds Planner::run(Action& a) {
         // (the last strip of a zigzag hugs the wall instead of leaving a sliver).
         if (gap < 1.0) {
           const double hug = y_ + a.dir * (gap - stop_gap());
-          // Not past a spacing from the strip before (the first move, down to a wall, has none).
+          // Not past the shift's limit, a spacing from the strip before (the first move, down to
+          // a wall, has none).
           const bool within = bootstrap_ || (hug - a.limit) * a.dir <= 1e-9;
           // It then ends against the wall (Blocked), so the robot backs off before turning:
           // ended as reached, half a millimetre short, it coasted on into the wall and turned
