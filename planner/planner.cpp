@@ -246,18 +246,21 @@ double Planner::covered_beside(int v) const {
 void Planner::after_shift(const Action& shift) {
   const double moved = std::abs(y_ - shift.start);
   if (bootstrap_ || last_outcome_ == Outcome::Reached || shift.hug || moved >= 0.003) {
-    if (bootstrap_) {
-      // Into the corner first, if a wall is near behind the first strip: that corner's floor
-      // is otherwise left to a travel at the end (6 cm^2 where the robot starts 8 mm off it).
+    if (bootstrap_ && wall_behind_near(shift.next_dir)) {
+      // Into the corner first, if the beams have seen a wall near behind the first strip: that
+      // corner's floor is otherwise left to a travel at the end (6 cm^2 where the robot starts
+      // 8 mm off it). Not without one: the strip back would stop at the floor just swept.
       bootstrap_ = false;
       to_corner_ = true;
       push_strip(-shift.next_dir);
       queue_.back().target = p_.corner_reach_m;
       return;
     }
+    const int reach_dir = bootstrap_ ? 0 : shift.dir;  // the first has no strip before it
+    bootstrap_ = false;
     // The strip may follow a wall beside no farther than the shift's limit (a spacing from the
     // strip before), or than where the shift ended if that is farther (it hugged a wall ahead).
-    push_strip(shift.next_dir, shift.dir, (y_ - shift.limit) * shift.dir > 0.0 ? y_ : shift.limit);
+    push_strip(shift.next_dir, reach_dir, (y_ - shift.limit) * shift.dir > 0.0 ? y_ : shift.limit);
     // Stopped by something across the move: hold the strip a little off it, never into it
     // (a corner it stopped at may be out of every beam's sight).
     if (last_outcome_ == Outcome::Blocked) queue_.back().hold -= shift.dir * keep_gap();
@@ -482,6 +485,16 @@ void Planner::push_strip(int dir, int reach_dir, double reach) {
   s.reach = reach;
   push_turn(s.heading);
   queue_.push_back(s);
+}
+
+bool Planner::wall_behind_near(int dir) const {
+  // Obstacle cells on the row behind a strip along dir, within corner_reach_m of the disc.
+  const FloorMap& m = *map_;
+  const double near = x_ - dir * p_.radius_m, far = near - dir * p_.corner_reach_m;
+  for (int i = m.col(std::min(near, far)); i <= m.col(std::max(near, far)); ++i)
+    for (int j = m.row(y_ - 0.5 * p_.radius_m); j <= m.row(y_ + 0.5 * p_.radius_m); ++j)
+      if (m.has(i, j, FloorMap::kObstacle)) return true;
+  return false;
 }
 
 bool Planner::room_back(int dir, int v, double y_next) const {

@@ -251,6 +251,7 @@ class Planner {
   void push_shift(int v, double target_y, int next_dir, double skip = 0.0);
   double shift_room(double x, int v, double target_y) const;  // where a shift at x must stop
   bool room_back(int dir, int v, double y_next) const;        // a full shift along the strip behind
+  bool wall_behind_near(int dir) const;  // a wall on the row behind a strip along dir
   void add_landmark(LandmarkKind kind, double x, double y, EdgeKind via);
   void begin_subregion();
   void end_subregion();

@@ -11,8 +11,10 @@
 #include <iterator>
 #include <string>
 
+#include "config/robot_params.hpp"
 #include "config/world.hpp"
 #include "daemon/sim_run.hpp"
+#include "emulator/sim_robot.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -109,6 +111,29 @@ INSTANTIATE_TEST_SUITE_P(Worlds, WorldRun,
                              if (ch == '-') ch = '_';
                            return n;
                          });
+
+// The first moves: down to the wall below, then back along the row into the corner if the
+// beams have seen a wall within 4 cm behind (corner_reach_m), before the first strip sweeps the
+// row. Where the true centre gets to in the first 10 s: against the left wall from the shared
+// worlds' start 8.5 mm off it; nowhere back from a start in open floor (the strip back would
+// stop at the floor just swept, leaving the rest of the row).
+double leftmost_early_x(double start_x) {
+  SimOptions o;
+  o.world = config::load_world(path("open-tray"));
+  o.world.start.x_m = start_x;
+  o.budget_s = 10.0;
+  o.model = sim_noise(true);
+  double leftmost = start_x;
+  o.on_cycle = [&](const emu::SimRobot& r) { leftmost = std::min(leftmost, r.pose().x_m); };
+  run_simulation(o);
+  return leftmost;
+}
+
+TEST(StartCorner, TheFirstStripBeginsInTheCornerBehindItIfThereIsOne) {
+  const double r = config::RobotParams{}.radius_m();
+  EXPECT_LT(leftmost_early_x(0.035), r + 0.001);
+  EXPECT_GT(leftmost_early_x(0.20), 0.20 - 0.002);
+}
 
 }  // namespace
 }  // namespace coverd::daemon
