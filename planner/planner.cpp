@@ -530,7 +530,8 @@ void Planner::push_shift(int v, double target_y, int next_dir, double skip) {
   s.hold = x_;
   s.start = y_;
   s.target = target_y;
-  s.limit = y_ + v * (max_spacing_ + skip);
+  // A skip ends at the last covered cell's centre: the floor is covered up to half a cell farther.
+  s.limit = y_ + v * (max_spacing_ + (skip > 0.0 ? skip + 0.5 * map_->cell() : 0.0));
   s.next_dir = next_dir;
   push_turn(s.heading);
   queue_.push_back(s);

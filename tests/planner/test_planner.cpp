@@ -94,7 +94,7 @@ TEST_P(WorldRun, DefaultNoise) {
 
 // Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.41, 1.064;
 // 97.83, 1.081. One block 99.19, 1.083; 98.52, 1.203. Paper tray 98.56, 1.171; 97.37, 1.184.
-// Five blocks 97.80, 1.374; 96.57, 1.373. The paper tray's ideal E was 1.209 and five blocks'
+// Five blocks 98.02, 1.370; 96.57, 1.373. The paper tray's ideal E was 1.209 and five blocks'
 // 1.525 before a strip's neighbour was placed beside floor already covered beyond it, and a
 // shift an obstacle's face cuts short at a strip's end was left to travel (planner/DESIGN.md).
 // The ideal obstacle runs' E moves either way with the travel order, which a small change in
