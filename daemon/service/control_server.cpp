@@ -35,7 +35,10 @@ class Session : public std::enable_shared_from_this<Session> {
   void begin(const std::string& hello, std::chrono::milliseconds idle_timeout) {
     send(std::make_shared<const std::string>(hello), false);
     if (idle_timeout.count() > 0) arm_idle_timer(idle_timeout);
-    asio::co_spawn(socket_.get_executor(), read_loop(), asio::detached);
+    // The loop's frame holds the session from here: taken inside the coroutine, which starts
+    // later, the reference could come after the session was gone (TSan: a hello whose write
+    // failed closed and freed it first).
+    asio::co_spawn(socket_.get_executor(), read_loop(shared_from_this()), asio::detached);
   }
 
   // Queues a line. A full queue drops its oldest metrics event; with none to drop, or with
@@ -84,8 +87,7 @@ class Session : public std::enable_shared_from_this<Session> {
   Clock::time_point last_metrics{};
 
  private:
-  asio::awaitable<void> read_loop() {
-    auto self = shared_from_this();
+  asio::awaitable<void> read_loop([[maybe_unused]] std::shared_ptr<Session> self) {
     std::array<char, 8192> buffer;
     while (!closed_ && !closing_) {
       boost::system::error_code ec;
