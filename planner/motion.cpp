@@ -99,8 +99,8 @@ double Planner::gap_ahead(double skew) const {
       // its word: a corner that may reach into the band where no front beam looks.
       const bool front_sees = front_ahead < px + p_.front_match_m;
       const bool face = spread == 0.0 && (i == 2 || i == 3 || !front_sees);
-      const double face_gap = (px * cos_skew - py * sin_skew - r) / cos_skew;
-      gap = std::min(gap, face ? face_gap : px - std::sqrt(r * r - py * py));
+      gap = std::min(gap, face ? (px * cos_skew - py * sin_skew - r) / cos_skew
+                               : px - std::sqrt(r * r - py * py));
     }
   }
   return gap;
