@@ -267,6 +267,16 @@ void Planner::after_shift(const Action& shift) {
     return;
   }
   failed_shifts_.push_back({x_, y_, shift.dir});
+  // Stopped at once by a face across the move, the robot may already stand where a strip adds
+  // floor: the sliver under a block's face that the map took, unseen, to reach farther.
+  const FloorMap& m = *map_;
+  const double x_far = x_ + shift.next_dir * (cover_r_ + 0.1);
+  const double y0 = y_ - cover_r_ + 0.5 * m.cell(), y1 = y_ + cover_r_ - 0.5 * m.cell();
+  const double box = 0.1 * (y1 - y0) / (m.cell() * m.cell());
+  if (m.open_beyond_x(x_ + shift.next_dir * cover_r_, x_far, y0, y1) >= 0.25 * box) {
+    push_strip(shift.next_dir);
+    return;
+  }
   after_strip(-shift.next_dir);
 }
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <iterator>
 #include <string>
@@ -93,8 +94,8 @@ TEST_P(WorldRun, DefaultNoise) {
 }
 
 // Today's figures (ideal C %, E; noisy means of seeds 1-4 C %, E): open tray 99.41, 1.064;
-// 97.83, 1.081. One block 99.19, 1.083; 98.52, 1.203. Paper tray 98.56, 1.171; 97.37, 1.184.
-// Five blocks 98.02, 1.370; 96.57, 1.373. The paper tray's ideal E was 1.209 and five blocks'
+// 97.83, 1.081. One block 99.19, 1.083; 97.36, 1.180. Paper tray 98.56, 1.171; 97.37, 1.163.
+// Five blocks 97.86, 1.361; 96.97, 1.406. The paper tray's ideal E was 1.209 and five blocks'
 // 1.525 before a strip's neighbour was placed beside floor already covered beyond it, and a
 // shift an obstacle's face cuts short at a strip's end was left to travel (planner/DESIGN.md).
 // The ideal obstacle runs' E moves either way with the travel order, which a small change in
@@ -133,6 +134,38 @@ TEST(StartCorner, TheFirstStripBeginsInTheCornerBehindItIfThereIsOne) {
   const double r = config::RobotParams{}.radius_m();
   EXPECT_LT(leftmost_early_x(0.035), r + 0.001);
   EXPECT_GT(leftmost_early_x(0.20), 0.20 - 0.002);
+}
+
+// A block's face 2.3 cm above the first strip's band, near the right wall: the zigzag passes
+// it, and the floor under it is reached by travel. There the shift up to a strip's place stops
+// at once against the face, which the map took (unseen from the first strip) to lie farther.
+// The robot then stands where a strip under the face adds floor, and sweeps it from there.
+// Where the true centre gets to under the face, per centimetre of its width: within 1.5 mm
+// of touching it all along (before, the robot hopped along the face, shift after failed shift,
+// and left a 6 mm sliver under 4 cm of it).
+TEST(UnderAFace, AShiftStoppedAtOnceByAFaceLeavesAStripAlongIt) {
+  constexpr double kX0 = 0.35, kWidth = 0.10, kFace = 0.08;
+  SimOptions o;
+  o.world.name = "block-near-the-right-wall";
+  o.world.width_m = 0.5;
+  o.world.height_m = 0.4;
+  o.world.obstacles = {
+      {{kX0, kFace}, {kX0 + kWidth, kFace}, {kX0 + kWidth, kFace + 0.1}, {kX0, kFace + 0.1}}};
+  o.world.start = {0.035, 0.035, 0.0};
+  o.budget_s = 600.0;
+  o.model = sim_noise(true);
+  std::array<double, 10> highest{};
+  o.on_cycle = [&](const emu::SimRobot& r) {
+    const auto p = r.pose();
+    if (p.x_m < kX0 || p.x_m >= kX0 + kWidth || p.y_m >= kFace) return;
+    auto& h = highest[static_cast<std::size_t>((p.x_m - kX0) * 100.0)];
+    h = std::max(h, p.y_m);
+  };
+  const SimSummary s = run_simulation(o);
+  EXPECT_TRUE(s.finished);
+  const double touching = kFace - config::RobotParams{}.radius_m();
+  for (std::size_t k = 0; k < highest.size(); ++k)
+    EXPECT_GT(highest[k], touching - 0.0015) << "the centimetre from x = " << 350 + 10 * k << " mm";
 }
 
 }  // namespace
