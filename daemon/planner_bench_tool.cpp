@@ -39,9 +39,11 @@ constexpr const char* kPlannerBenchUsage =
     "once with ideal sensing and with the default noise for the noise seeds 1..S. Prints each\n"
     "run's C_reachable_true (%) and E, the means of the ideal and the noisy runs (and of the\n"
     "share of the distance spent travelling between zigzags, and of how far the planner's belief\n"
-    "is off the true centre at the end), the worst run, and how many runs meet the targets:\n"
-    "C >= 99 % and E <= 1.12 ideal, C >= 97 % and E <= 1.25 with noise. --save-worlds writes the\n"
-    "layouts as world files for 'coverd sim'. Progress goes to stderr.";
+    "is off the true centre at the end), the worst run, how many runs meet the targets\n"
+    "(C >= 99 % and E <= 1.12 ideal, C >= 97 % and E <= 1.25 with noise), and the collisions\n"
+    "(driven into a wall or an obstacle beyond touching, as 'coverd sim' counts them) with how\n"
+    "many runs had none. --save-worlds writes the layouts as world files for 'coverd sim'.\n"
+    "Progress goes to stderr.";
 
 struct Task {
   unsigned layout = 0;  // index into the layouts
@@ -51,6 +53,7 @@ struct Task {
 
 struct Totals {
   int runs = 0, meeting = 0, unfinished = 0;
+  int collisions = 0, runs_without_collisions = 0;
   double c_sum = 0.0, e_sum = 0.0;
   double travel_share_sum = 0.0;  // of the planner's odometry distance, per run
   double belief_error_sum = 0.0;  // the planner's belief off the true centre at the end, m
@@ -69,6 +72,8 @@ void add(Totals& t, const Task& task, const std::string& name) {
   t.travel_share_sum += driven > 0.0 ? p.travel_m / driven : 0.0;
   t.belief_error_sum += s.belief_error_final_m;
   if (!s.finished) ++t.unfinished;
+  t.collisions += s.collisions;
+  if (s.collisions == 0) ++t.runs_without_collisions;
   if (s.c_reachable_true >= (ideal ? 99.0 : 97.0) && s.e <= (ideal ? 1.12 : 1.25)) ++t.meeting;
   if (s.c_reachable_true < t.worst_c) {
     t.worst_c = s.c_reachable_true;
@@ -85,6 +90,8 @@ nlohmann::json to_json(const Totals& t) {
           {"worst_C_reachable", t.runs ? t.worst_c : 0.0},
           {"worst_run", t.worst},
           {"meeting_targets", t.meeting},
+          {"collisions", t.collisions},
+          {"runs_without_collisions", t.runs_without_collisions},
           {"unfinished", t.unfinished}};
 }
 
@@ -95,6 +102,7 @@ void print(const char* label, const Totals& t, const char* targets) {
       "off at the end; worst C %.2f %% (%s); %d meet %s",
       label, t.runs, t.c_sum / t.runs, t.e_sum / t.runs, 100 * t.travel_share_sum / t.runs,
       1000 * t.belief_error_sum / t.runs, t.worst_c, t.worst.c_str(), t.meeting, targets);
+  std::printf("; %d collisions, %d runs with none", t.collisions, t.runs_without_collisions);
   if (t.unfinished > 0) std::printf("; %d cut at the budget", t.unfinished);
   std::printf("\n");
 }

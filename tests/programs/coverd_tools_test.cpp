@@ -86,6 +86,16 @@ TEST(CoverdTools, BenchPlannerRunsMadeUpLayoutsAndSavesThem) {
   EXPECT_LT(j["ideal"]["travel_share_mean"].get<double>(), 0.5);
   EXPECT_GT(j["noisy"]["belief_error_final_mean_m"].get<double>(), 0.0);  // the noise drifts it
   EXPECT_EQ(j["noisy"]["unfinished"], 0);
+  // The collisions are the runs' own, summed.
+  int collisions = 0, without = 0;
+  for (const auto& layout : j["layouts"])
+    for (const auto& run : layout["runs"]) {
+      if (run["seed"] == "ideal") continue;
+      collisions += run["collisions"].get<int>();
+      without += run["collisions"].get<int>() == 0 ? 1 : 0;
+    }
+  EXPECT_EQ(j["noisy"]["collisions"], collisions);
+  EXPECT_EQ(j["noisy"]["runs_without_collisions"], without);
   // The saved layout is the one that ran: coverd sim reads it and gives the same figures.
   auto sim = testing::run(
       {kCoverd, "sim", "--world", (dir / "generated-6.json").string(), "--ideal", "--json"});
