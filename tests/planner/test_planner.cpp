@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <iterator>
 #include <string>
@@ -158,14 +159,17 @@ TEST(UnderAFace, AShiftStoppedAtOnceByAFaceLeavesAStripAlongIt) {
   o.on_cycle = [&](const emu::SimRobot& r) {
     const auto p = r.pose();
     if (p.x_m < kX0 || p.x_m >= kX0 + kWidth || p.y_m >= kFace) return;
-    auto& h = highest[static_cast<std::size_t>((p.x_m - kX0) * 100.0)];
+    const auto k = std::min<std::size_t>(static_cast<std::size_t>((p.x_m - kX0) * 100.0), 9);
+    auto& h = highest[k];
     h = std::max(h, p.y_m);
   };
   const SimSummary s = run_simulation(o);
   EXPECT_TRUE(s.finished);
   const double touching = kFace - config::RobotParams{}.radius_m();
   for (std::size_t k = 0; k < highest.size(); ++k)
-    EXPECT_GT(highest[k], touching - 0.0015) << "the centimetre from x = " << 350 + 10 * k << " mm";
+    EXPECT_GT(highest[k], touching - 0.0015)
+        << "the centimetre from x = " << std::lround(1000.0 * kX0) + 10 * static_cast<long>(k)
+        << " mm";
 }
 
 }  // namespace
