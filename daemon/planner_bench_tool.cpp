@@ -38,8 +38,9 @@ constexpr const char* kPlannerBenchUsage =
     "apart (the robot is 5.3 cm), the robot starting in the lower left corner. Each layout runs\n"
     "once with ideal sensing and with the default noise for the noise seeds 1..S. Prints each\n"
     "run's C_reachable_true (%) and E, the means of the ideal and the noisy runs (and of the\n"
-    "share of the distance spent travelling between zigzags, and of how far the planner's belief\n"
-    "is off the true centre at the end), the worst run, how many runs meet the targets\n"
+    "share of the distance spent travelling between zigzags, of how far the planner's belief\n"
+    "is off the true centre at the end, and of where the reachable floor missed lies, as\n"
+    "'coverd sim' splits it), the worst run, how many runs meet the targets\n"
     "(C >= 99 % and E <= 1.12 ideal, C >= 97 % and E <= 1.25 with noise), and the collisions\n"
     "(driven into a wall or an obstacle beyond touching, as 'coverd sim' counts them) with how\n"
     "many runs had none. --save-worlds writes the layouts as world files for 'coverd sim'.\n"
@@ -57,6 +58,7 @@ struct Totals {
   double c_sum = 0.0, e_sum = 0.0;
   double travel_share_sum = 0.0;  // of the planner's odometry distance, per run
   double belief_error_sum = 0.0;  // the planner's belief off the true centre at the end, m
+  emu::MissedFloor missed_sum;    // the reachable floor missed, by where it lies, m^2
   double worst_c = 1e9;
   std::string worst;
 };
@@ -71,6 +73,10 @@ void add(Totals& t, const Task& task, const std::string& name) {
   const double driven = p.driven_m();
   t.travel_share_sum += driven > 0.0 ? p.travel_m / driven : 0.0;
   t.belief_error_sum += s.belief_error_final_m;
+  t.missed_sum.across_x_m2 += s.missed.across_x_m2;
+  t.missed_sum.across_y_m2 += s.missed.across_y_m2;
+  t.missed_sum.corner_m2 += s.missed.corner_m2;
+  t.missed_sum.open_m2 += s.missed.open_m2;
   if (!s.finished) ++t.unfinished;
   t.collisions += s.collisions;
   if (s.collisions == 0) ++t.runs_without_collisions;
@@ -82,11 +88,17 @@ void add(Totals& t, const Task& task, const std::string& name) {
 }
 
 nlohmann::json to_json(const Totals& t) {
+  const auto per_run_cm2 = [&t](double sum_m2) { return t.runs ? 1e4 * sum_m2 / t.runs : 0.0; };
   return {{"runs", t.runs},
           {"C_reachable_mean", t.runs ? t.c_sum / t.runs : 0.0},
           {"E_mean", t.runs ? t.e_sum / t.runs : 0.0},
           {"travel_share_mean", t.runs ? t.travel_share_sum / t.runs : 0.0},
           {"belief_error_final_mean_m", t.runs ? t.belief_error_sum / t.runs : 0.0},
+          {"missed_cm2_mean",
+           {{"across_x", per_run_cm2(t.missed_sum.across_x_m2)},
+            {"across_y", per_run_cm2(t.missed_sum.across_y_m2)},
+            {"corner", per_run_cm2(t.missed_sum.corner_m2)},
+            {"open", per_run_cm2(t.missed_sum.open_m2)}}},
           {"worst_C_reachable", t.runs ? t.worst_c : 0.0},
           {"worst_run", t.worst},
           {"meeting_targets", t.meeting},
@@ -105,6 +117,12 @@ void print(const char* label, const Totals& t, const char* targets) {
   std::printf("; %d collisions, %d runs with none", t.collisions, t.runs_without_collisions);
   if (t.unfinished > 0) std::printf("; %d cut at the budget", t.unfinished);
   std::printf("\n");
+  const double cm2 = 1e4 / t.runs;
+  std::printf(
+      "      reachable floor missed a run: %.1f cm^2 beside walls and faces across x, %.1f "
+      "across y, %.1f at corners, %.1f in open floor\n",
+      cm2 * t.missed_sum.across_x_m2, cm2 * t.missed_sum.across_y_m2, cm2 * t.missed_sum.corner_m2,
+      cm2 * t.missed_sum.open_m2);
 }
 
 }  // namespace

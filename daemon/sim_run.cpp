@@ -71,6 +71,7 @@ SimSummary run_simulation(const SimOptions& o) {
   s.d_a_m = odometry.distance_m();
   s.floor_area_m2 = t.floor_area_m2;
   s.reachable_area_m2 = t.reachable_area_m2;
+  s.missed = t.missed;
   s.d_m_m = metrics::minimum_path_m(t.floor_area_m2, o.robot.diameter_m);
   s.e = metrics::efficiency(s.d_a_m, s.d_m_m, s.c_true);
   s.collisions = robot.collisions();

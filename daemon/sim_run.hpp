@@ -40,6 +40,7 @@ struct SimSummary {
   double e = 0.0;                 // eq. (9) with C_true
   double floor_area_m2 = 0.0;
   double reachable_area_m2 = 0.0;
+  emu::MissedFloor missed;  // the reachable floor missed, by where it lies (emulator/truth.hpp)
   int collisions = 0;  // times the body was driven into a wall or an obstacle (a move cut short)
   int contacts = 0;    // times it came within 0.5 mm of one (touching included)
   // How far the planner's believed centre was from the true one: at the end, and at most.

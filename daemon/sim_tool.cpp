@@ -30,8 +30,12 @@ constexpr const char* kSimUsage =
     "Runs the coverage planner on the emulator's physics in one process, at the daemon's 50 Hz\n"
     "control rate, as fast as the CPU allows, and prints the true coverage (from the true pose,\n"
     "on a 1 mm grid): C_true of the free floor, C_reachable_true of the floor a disc of the\n"
-    "robot's size can reach (the paper's section 7), D_a from odometry, D_m = floor / diameter\n"
-    "and E = D_a / (D_m x C), the collisions (times the body was driven into a wall or an\n"
+    "robot's size can reach (the paper's section 7), where the reachable floor missed lies\n"
+    "(within the robot's radius, straight along the axes, of a wall or face across x only,\n"
+    "across y only, both - corners and slanted faces - or in open floor: missed_m2 in the JSON;\n"
+    "the planner's strips run along x, so across x is where they end), D_a from odometry, D_m =\n"
+    "floor / diameter and E = D_a / (D_m x C), the collisions (times the body was driven into a "
+    "wall or an\n"
     "obstacle, beyond touching), how far the planner's belief of its position was off the true\n"
     "one, and where its odometry distance went (strips, shifts, travel). Default noise is\n"
     "realistic (IR noise 3 %, encoder noise 0.5 %, wheels slipping at contact); --ideal turns\n"
@@ -52,6 +56,11 @@ nlohmann::json to_json(const SimSummary& s) {
           {"E", number(s.e)},
           {"floor_area_m2", s.floor_area_m2},
           {"reachable_area_m2", s.reachable_area_m2},
+          {"missed_m2",
+           {{"across_x", s.missed.across_x_m2},
+            {"across_y", s.missed.across_y_m2},
+            {"corner", s.missed.corner_m2},
+            {"open", s.missed.open_m2}}},
           {"sim_s", s.sim_s},
           {"wall_s", s.wall_s},
           {"landmarks", s.planner.landmarks.size()},
@@ -165,6 +174,11 @@ int run_sim(int argc, char** argv) {
                 s.finished ? "finished" : "cut at the budget", s.sim_s, s.wall_s);
     std::printf("C_true %.2f %%, C_reachable_true %.2f %%, repeated %.1f %%\n", s.c_true,
                 s.c_reachable_true, 100 * s.repeated_share);
+    std::printf(
+        "reachable floor missed: %.1f cm^2 beside walls and faces across x, %.1f across y, "
+        "%.1f at corners, %.1f in open floor\n",
+        1e4 * s.missed.across_x_m2, 1e4 * s.missed.across_y_m2, 1e4 * s.missed.corner_m2,
+        1e4 * s.missed.open_m2);
     std::printf("D_a %.2f m, D_m %.2f m, E %.3f\n", s.d_a_m, s.d_m_m, s.e);
     std::printf("odometry: strips %.2f m, shifts %.2f m, travel %.2f m, other %.2f m\n",
                 s.planner.strip_m, s.planner.shift_m, s.planner.travel_m, s.planner.other_m);

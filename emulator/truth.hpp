@@ -13,6 +13,19 @@
 
 namespace coverd::emu {
 
+// The reachable floor a run missed, by what lies within a robot's radius of it straight along
+// the axes (the arena's walls count): a surface across x only (walls and faces facing +-x,
+// where strips along x end), across y only (faces a strip along x runs beside), both (corners
+// and slanted faces), or none (open floor). Floor that near a surface is swept only by a disc
+// that comes within its own radius of it; the scallops a zigzag leaves between the ends of its
+// strips lie there.
+struct MissedFloor {
+  double across_x_m2 = 0.0;
+  double across_y_m2 = 0.0;
+  double corner_m2 = 0.0;
+  double open_m2 = 0.0;
+};
+
 struct TruthSummary {
   std::size_t total_cells = 0;              // A_t: the whole arena
   std::size_t obstacle_cells = 0;           // A_o
@@ -25,6 +38,7 @@ struct TruthSummary {
   double coverage_percent = 0.0;            // C_true, eq. (8); NaN when there is no floor
   double reachable_coverage_percent = 0.0;  // 100 covered reachable / reachable; NaN if none
   double repeated_share = 0.0;              // covered cells entered twice or more / covered cells
+  MissedFloor missed;                       // reachable floor not covered, by where it lies
 };
 
 class TruthMap {
@@ -46,6 +60,8 @@ class TruthMap {
   double radius_m_;
   metrics::CoverageGrid grid_;
   std::vector<std::uint8_t> reachable_;
+  // Per cell: bit 0 a surface within the robot's radius along x, bit 1 along y.
+  std::vector<std::uint8_t> near_;
   bool has_pose_ = false;
   Eigen::Vector2d last_m_ = Eigen::Vector2d::Zero();
 };

@@ -74,6 +74,44 @@ TEST(Truth, BoustrophedonCoversTheReachableFloor) {
   EXPECT_LT(s.repeated_share, 0.45);
 }
 
+// The missed floor, by what lies beside it: a zigzag with no lap along the walls leaves only
+// the scallops between the strips' ends that no move along the wall joins, against the walls
+// across x (16 gaps between strips, each joined at one end; 1.65 cm^2 a scallop 45 mm apart).
+TEST(Truth, MissedFloorIsToldApartByWhatLiesBesideIt) {
+  TruthMap m(tray(kR, kR, 0), kR);
+  Eigen::Vector2d at(kR, kR);
+  m.add_pose(at.x(), at.y());
+  bool right = true;
+  for (double y = kR;; y = std::min(y + 0.045, 0.75 - kR)) {
+    drive_to(m, at, {at.x(), y});
+    drive_to(m, at, {right ? 0.75 - kR : kR, y});
+    right = !right;
+    if (y >= 0.75 - kR) break;
+  }
+  const TruthSummary s = m.summary();
+  const MissedFloor& f = s.missed;
+  const double missed_m2 =
+      static_cast<double>(s.reachable_cells - s.covered_reachable_cells) * s.cell_area_m2;
+  EXPECT_NEAR(f.across_x_m2 + f.across_y_m2 + f.corner_m2 + f.open_m2, missed_m2, 1e-9);
+  EXPECT_GT(f.across_x_m2, 20e-4);
+  EXPECT_LT(f.across_x_m2, 30e-4);
+  EXPECT_LT(f.across_y_m2, 0.5e-4);  // the first and last strips run along those walls
+  EXPECT_LT(f.open_m2, 0.5e-4);      // strips 45 mm apart overlap
+  EXPECT_LT(f.corner_m2, 1e-4);
+
+  // Nothing covered: all the reachable floor is missed, each cell in one class. A 10 cm block in
+  // open floor adds bands a radius wide along its faces (27 cells of 1 mm: those whose centre
+  // lies within 26.5 mm): 2 x 27 mm x 10 cm across x, as much across y.
+  const TruthMap bare(tray(0.035, 0.035, 0), kR);
+  const TruthMap blocked(tray(0.035, 0.035, 0, {rect(0.3, 0.3, 0.1, 0.1)}), kR);
+  const MissedFloor a = bare.summary().missed, b = blocked.summary().missed;
+  EXPECT_NEAR(a.across_x_m2 + a.across_y_m2 + a.corner_m2 + a.open_m2,
+              bare.summary().reachable_area_m2, 1e-9);
+  EXPECT_NEAR(a.across_x_m2, a.across_y_m2, 1e-9);  // a square arena
+  EXPECT_NEAR(b.across_x_m2 - a.across_x_m2, 2 * 0.027 * 0.1, 0.6e-4);
+  EXPECT_NEAR(b.across_y_m2 - a.across_y_m2, 2 * 0.027 * 0.1, 0.6e-4);
+}
+
 TEST(Truth, GapNarrowerThanTheRobotClosesTheRoom) {
   const auto divided = [](double gap_m) {
     const double lower = (0.75 - gap_m) / 2;

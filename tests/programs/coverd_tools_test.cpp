@@ -102,6 +102,17 @@ TEST(CoverdTools, BenchPlannerRunsMadeUpLayoutsAndSavesThem) {
   ASSERT_EQ(sim.code, 0) << sim.err;
   const auto one = nlohmann::json::parse(sim.out);
   EXPECT_DOUBLE_EQ(one["E"].get<double>(), j["layouts"][1]["runs"][0]["E"].get<double>());
+  // The mean missed floor by where it lies is the runs' own: the two ideal runs, in cm^2.
+  auto sim5 = testing::run(
+      {kCoverd, "sim", "--world", (dir / "generated-5.json").string(), "--ideal", "--json"});
+  ASSERT_EQ(sim5.code, 0) << sim5.err;
+  const auto five = nlohmann::json::parse(sim5.out);
+  for (const char* where : {"across_x", "across_y", "corner", "open"}) {
+    const double mean_cm2 =
+        1e4 * (one["missed_m2"][where].get<double>() + five["missed_m2"][where].get<double>()) /
+        2.0;
+    EXPECT_NEAR(j["ideal"]["missed_cm2_mean"][where].get<double>(), mean_cm2, 1e-6) << where;
+  }
   std::filesystem::remove_all(dir);
   EXPECT_EQ(testing::run({kCoverd, "bench", "planner", "--layouts", "0"}).code, 2);
   EXPECT_EQ(testing::run({kCoverd, "bench", "planner", "--jobs", "x"}).code, 2);
@@ -174,6 +185,14 @@ TEST(CoverdTools, SimRunsAWorldAndWritesItsRecord) {
   const auto& belief = j["belief_error_m"];
   EXPECT_LE(belief["final"].get<double>(), belief["max"].get<double>());
   EXPECT_LT(belief["max"].get<double>(), 0.005);
+  // The reachable floor missed, by where it lies, adds up to what C_reachable_true leaves; on
+  // the open tray nearly all of it lies against the walls the strips end at.
+  double missed = 0.0;
+  for (const char* where : {"across_x", "across_y", "corner", "open"})
+    missed += j["missed_m2"][where].get<double>();
+  const double reachable = j["reachable_area_m2"].get<double>();
+  EXPECT_NEAR(missed, reachable * (1.0 - j["C_reachable_true"].get<double>() / 100.0), 1e-6);
+  EXPECT_GT(j["missed_m2"]["across_x"].get<double>(), 0.8 * missed);
   // D_m of the open tray: 0.5625 m^2 / 0.053 m.
   EXPECT_NEAR(j["D_m"].get<double>(), 0.5625 / 0.053, 1e-6);
   std::ifstream summary(out / "summary.json");
