@@ -73,10 +73,7 @@ void add(Totals& t, const Task& task, const std::string& name) {
   const double driven = p.driven_m();
   t.travel_share_sum += driven > 0.0 ? p.travel_m / driven : 0.0;
   t.belief_error_sum += s.belief_error_final_m;
-  t.missed_sum.across_x_m2 += s.missed.across_x_m2;
-  t.missed_sum.across_y_m2 += s.missed.across_y_m2;
-  t.missed_sum.corner_m2 += s.missed.corner_m2;
-  t.missed_sum.open_m2 += s.missed.open_m2;
+  t.missed_sum += s.missed;
   if (!s.finished) ++t.unfinished;
   t.collisions += s.collisions;
   if (s.collisions == 0) ++t.runs_without_collisions;
@@ -117,12 +114,8 @@ void print(const char* label, const Totals& t, const char* targets) {
   std::printf("; %d collisions, %d runs with none", t.collisions, t.runs_without_collisions);
   if (t.unfinished > 0) std::printf("; %d cut at the budget", t.unfinished);
   std::printf("\n");
-  const double cm2 = 1e4 / t.runs;
-  std::printf(
-      "      reachable floor missed a run: %.1f cm^2 beside walls and faces across x, %.1f "
-      "across y, %.1f at corners, %.1f in open floor\n",
-      cm2 * t.missed_sum.across_x_m2, cm2 * t.missed_sum.across_y_m2, cm2 * t.missed_sum.corner_m2,
-      cm2 * t.missed_sum.open_m2);
+  std::printf("      reachable floor missed a run: %s\n",
+              describe(t.missed_sum * (1.0 / t.runs)).c_str());
 }
 
 }  // namespace

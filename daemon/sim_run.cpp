@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "emulator/truth.hpp"
@@ -79,6 +80,16 @@ SimSummary run_simulation(const SimOptions& o) {
   s.planner = planner.snapshot();
   s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return s;
+}
+
+std::string describe(const emu::MissedFloor& missed) {
+  char text[160];
+  std::snprintf(text, sizeof text,
+                "%.1f cm^2 beside walls and faces across x, %.1f across y, %.1f at corners, %.1f "
+                "in open floor",
+                1e4 * missed.across_x_m2, 1e4 * missed.across_y_m2, 1e4 * missed.corner_m2,
+                1e4 * missed.open_m2);
+  return text;
 }
 
 }  // namespace coverd::daemon

@@ -55,4 +55,7 @@ SimSummary run_simulation(const SimOptions& options);
 // none at all with ideal sensing (--ideal).
 emu::EmulatorParams sim_noise(bool ideal);
 
+// "X cm^2 beside walls and faces across x, Y across y, Z at corners, W in open floor".
+std::string describe(const emu::MissedFloor& missed);
+
 }  // namespace coverd::daemon

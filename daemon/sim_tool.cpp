@@ -34,16 +34,15 @@ constexpr const char* kSimUsage =
     "(within the robot's radius, straight along the axes, of a wall or face across x only,\n"
     "across y only, both - corners and slanted faces - or in open floor: missed_m2 in the JSON;\n"
     "the planner's strips run along x, so across x is where they end), D_a from odometry, D_m =\n"
-    "floor / diameter and E = D_a / (D_m x C), the collisions (times the body was driven into a "
-    "wall or an\n"
-    "obstacle, beyond touching), how far the planner's belief of its position was off the true\n"
-    "one, and where its odometry distance went (strips, shifts, travel). Default noise is\n"
-    "realistic (IR noise 3 %, encoder noise 0.5 %, wheels slipping at contact); --ideal turns\n"
-    "the noise off. --out DIR writes summary.json, trace.jsonl (the true pose every cycle) and\n"
-    "map.png, the true coverage map: one pixel a 1 mm cell, world y up, floor covered once\n"
-    "(green) or twice or more (dark green), reachable floor missed (red), floor the robot cannot\n"
-    "reach (grey), obstacles (dark blue), the true centre path (white), and C_true and\n"
-    "C_reachable in a caption. They replace an earlier run's files in DIR.";
+    "floor / diameter and E = D_a / (D_m x C), the collisions (times the body was driven into\n"
+    "a wall or an obstacle, beyond touching), how far the planner's belief of its position was\n"
+    "off the true one, and where its odometry distance went (strips, shifts, travel). Default\n"
+    "noise is realistic (IR noise 3 %, encoder noise 0.5 %, wheels slipping at contact);\n"
+    "--ideal turns the noise off. --out DIR writes summary.json, trace.jsonl (the true pose\n"
+    "every cycle) and map.png, the true coverage map: one pixel a 1 mm cell, world y up, floor\n"
+    "covered once (green) or twice or more (dark green), reachable floor missed (red), floor\n"
+    "the robot cannot reach (grey), obstacles (dark blue), the true centre path (white), and\n"
+    "C_true and C_reachable in a caption. They replace an earlier run's files in DIR.";
 
 nlohmann::json to_json(const SimSummary& s) {
   auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
@@ -174,11 +173,7 @@ int run_sim(int argc, char** argv) {
                 s.finished ? "finished" : "cut at the budget", s.sim_s, s.wall_s);
     std::printf("C_true %.2f %%, C_reachable_true %.2f %%, repeated %.1f %%\n", s.c_true,
                 s.c_reachable_true, 100 * s.repeated_share);
-    std::printf(
-        "reachable floor missed: %.1f cm^2 beside walls and faces across x, %.1f across y, "
-        "%.1f at corners, %.1f in open floor\n",
-        1e4 * s.missed.across_x_m2, 1e4 * s.missed.across_y_m2, 1e4 * s.missed.corner_m2,
-        1e4 * s.missed.open_m2);
+    std::printf("reachable floor missed: %s\n", describe(s.missed).c_str());
     std::printf("D_a %.2f m, D_m %.2f m, E %.3f\n", s.d_a_m, s.d_m_m, s.e);
     std::printf("odometry: strips %.2f m, shifts %.2f m, travel %.2f m, other %.2f m\n",
                 s.planner.strip_m, s.planner.shift_m, s.planner.travel_m, s.planner.other_m);

@@ -24,6 +24,17 @@ struct MissedFloor {
   double across_y_m2 = 0.0;
   double corner_m2 = 0.0;
   double open_m2 = 0.0;
+
+  MissedFloor& operator+=(const MissedFloor& o) {
+    across_x_m2 += o.across_x_m2;
+    across_y_m2 += o.across_y_m2;
+    corner_m2 += o.corner_m2;
+    open_m2 += o.open_m2;
+    return *this;
+  }
+  MissedFloor operator*(double k) const {
+    return {k * across_x_m2, k * across_y_m2, k * corner_m2, k * open_m2};
+  }
 };
 
 struct TruthSummary {
