@@ -267,11 +267,11 @@ asio::awaitable<std::error_code> Driver::transact(std::string_view command, cons
   for (int i = 0; i <= options_.retries; ++i) {
     if (i > 0) ++stats_.retries;
     if (out_of_sync_) {
-      // A late reply may still come: get back in step first; a probe that goes unanswered
-      // spends this try.
+      // A late reply may still come: get back in step first. A probe that goes unanswered
+      // leaves the link out of step, but the command is written all the same: the wire from
+      // the robot may be down while the one to it works, and a stop must get through.
       ec = co_await resync();
       if (!link_) co_return ec;
-      if (ec) continue;
     } else if (i > 0) {
       // The last reply was there but unusable: throw away whatever follows it before asking
       // again.
@@ -290,9 +290,11 @@ asio::awaitable<std::error_code> Driver::transact(std::string_view command, cons
     if (!link_) co_return ec;
   }
   ++stats_.failures;
-  last_error_ = std::string(command.substr(0, command.size() - 1)) + ": " + ec.message();
+  last_error_ = opener_->describe() + ": " + std::string(command.substr(0, command.size() - 1)) +
+                ": " + ec.message();
   if (++consecutive_failures_ >= options_.down_after_failures)
-    link_failed(ec, std::to_string(options_.down_after_failures) + " commands in a row failed");
+    link_failed(ec, opener_->describe() + ": " + std::to_string(options_.down_after_failures) +
+                        " commands in a row failed");
   co_return ec;
 }
 

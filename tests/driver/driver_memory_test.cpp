@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <boost/asio/io_context.hpp>
 
 #include "khepera/driver.hpp"
@@ -267,6 +268,21 @@ TEST_F(DriverFixture, AStopIsNotAcknowledgedByTheLateReplyOfAnEarlierSpeed) {
   EXPECT_EQ(stop, LinkError::timeout);
   silent = false;
   EXPECT_FALSE(testing::run(io, driver.set_speed(0, 0)));
+}
+
+TEST_F(DriverFixture, AStopIsWrittenEvenWhenNoReplyComesBack) {
+  ASSERT_FALSE(connect());
+  // The wire from the robot breaks: every reply is lost, the probes' too. The robot still hears
+  // the host, so the stop must reach it, not only the probes that try to get back in step.
+  script = [](const std::string&) { return std::string(); };
+  EXPECT_EQ(testing::run(io, driver.set_speed(40, 40)), LinkError::timeout);
+  const auto before = robot.received.size();
+  EXPECT_EQ(testing::run(io, driver.set_speed(0, 0)), LinkError::timeout);
+  const std::vector<std::string> sent(robot.received.begin() + before, robot.received.end());
+  EXPECT_EQ(sent.front(), "B");
+  EXPECT_NE(std::find(sent.begin(), sent.end(), "D,0,0"), sent.end())
+      << "the stop was never written";
+  EXPECT_NE(driver.last_error().find("scripted robot"), std::string::npos) << driver.last_error();
 }
 
 TEST_F(DriverFixture, SpeedsAreClampedToTheProtocolRange) {
