@@ -1,5 +1,6 @@
 #include "daemon/cli.hpp"
 
+#include <csignal>
 #include <iostream>
 
 namespace coverd::cli {
@@ -26,6 +27,24 @@ std::optional<int> parse_options(const std::string& command, const std::string& 
     return usage_error(command, e.what());
   }
   return std::nullopt;
+}
+
+void add_stop_signals(boost::asio::signal_set& signals) {
+  for (const int s : {SIGINT, SIGTERM, SIGHUP, SIGQUIT}) signals.add(s);
+}
+
+const char* signal_name(int signal) {
+  switch (signal) {
+    case SIGINT:
+      return "SIGINT";
+    case SIGTERM:
+      return "SIGTERM";
+    case SIGHUP:
+      return "SIGHUP";
+    case SIGQUIT:
+      return "SIGQUIT";
+  }
+  return "a signal";
 }
 
 }  // namespace coverd::cli

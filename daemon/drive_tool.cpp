@@ -160,7 +160,8 @@ int run_drive(int argc, char** argv) {
                  state == khepera::LinkState::up ? "up" : "down", message.c_str());
   });
   bool interrupted = false;
-  asio::signal_set signals(io, SIGINT, SIGTERM);
+  asio::signal_set signals(io);
+  cli::add_stop_signals(signals);
   signals.async_wait([&](const boost::system::error_code& ec, int) {
     if (!ec) interrupted = true;
   });

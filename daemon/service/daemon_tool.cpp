@@ -36,11 +36,11 @@ constexpr const char* kDaemonUsage =
     "live page at /, Server-Sent Events at /events, /map.png and Prometheus /metrics; the\n"
     "page's start and stop buttons need http.token (a fresh one each start when unset:\n"
     "`coverctl dashboard` prints the page's address with it). Tells systemd READY once the\n"
-    "socket accepts, pings its\n"
-    "watchdog while the control loop turns. SIGTERM or SIGINT stops a run (the robot is\n"
-    "commanded to stop), writes its summary and exits 0. In replay mode with the lockstep\n"
-    "clock and camera.source \"sim\", runs go at most 20x real time, and slower when the\n"
-    "rendered camera, one frame every 1/20 s of robot time, has not kept up.\n"
+    "socket accepts, pings its watchdog while the control loop turns. SIGTERM, SIGINT,\n"
+    "SIGHUP or SIGQUIT stops a run (the robot is commanded to stop), writes its summary and\n"
+    "exits 0. In replay mode with the lockstep clock and camera.source \"sim\", runs go at\n"
+    "most 20x real time, and slower when the rendered camera, one frame every 1/20 s of robot\n"
+    "time, has not kept up.\n"
     "\n"
     "--check-config FILE reads and validates the configuration and its world file, prints\n"
     "what it would run, and exits 0, or 2 with a message naming the file and the key.";
@@ -118,10 +118,11 @@ int serve(Loaded loaded) {
   Service service(io, std::move(options), std::move(feed));
   // Caught from before READY on: systemd may stop the service the moment it is told READY,
   // and an uncaught SIGTERM would end it with 143 and no summary.
-  asio::signal_set signals(io, SIGINT, SIGTERM);
+  asio::signal_set signals(io);
+  cli::add_stop_signals(signals);
   signals.async_wait([&](const boost::system::error_code& ec, int signal) {
     if (ec) return;
-    spdlog::info("{}", signal == SIGINT ? "SIGINT" : "SIGTERM");
+    spdlog::info("{}", cli::signal_name(signal));
     service.shutdown([&io, &signals] {
       signals.cancel();
       io.stop();

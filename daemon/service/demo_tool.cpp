@@ -217,10 +217,12 @@ int run(const config::World& world, const std::string& world_label, fs::path out
     });
   };
   tick();
-  asio::signal_set signals(io, SIGINT, SIGTERM);
-  signals.async_wait([&](const boost::system::error_code& e, int) {
+  asio::signal_set signals(io);
+  cli::add_stop_signals(signals);
+  signals.async_wait([&](const boost::system::error_code& e, int signal) {
     if (e) return;
-    std::fprintf(stderr, "coverd demo: interrupted; stopping the robot and the run\n");
+    std::fprintf(stderr, "coverd demo: %s; stopping the robot and the run\n",
+                 cli::signal_name(signal));
     finish(cli::kRuntimeFailure);
   });
   asio::steady_timer link_guard(io);

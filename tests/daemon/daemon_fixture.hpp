@@ -110,10 +110,10 @@ struct Daemon {
     std::string err;
     double exit_ms = 0.0;
   };
-  Terminated terminate() {
+  Terminated terminate(int signal = SIGTERM) {
     Terminated t;
     t.at = std::chrono::steady_clock::now();
-    t.code = stop(SIGTERM, &t.err);
+    t.code = stop(signal, &t.err);
     t.exit_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t.at).count();
     return t;

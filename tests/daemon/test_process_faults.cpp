@@ -1,5 +1,6 @@
-// The daemon's process ending under it (issue 6, "Process"): SIGTERM during a run, and SIGKILL
-// at random moments of many runs followed by a restart on the same records.
+// The daemon's process ending under it (issue 6, "Process"): SIGTERM (and SIGHUP, SIGQUIT)
+// during a run, and SIGKILL at random moments of many runs followed by a restart on the same
+// records.
 
 #include <gtest/gtest.h>
 
@@ -74,6 +75,28 @@ TEST(ProcessFaults, SigtermMidRunStopsTheRobotWritesTheSummaryAndExitsZeroWithin
   EXPECT_LT(rest_s, trace.back()["t_s"].get<double>() - 0.2);  // at rest at the end
   std::printf("SIGTERM mid-run: exit code %d after %.0f ms; wheels at rest %.0f ms after it\n",
               code, exit_ms, (rest_s - term_s) * 1000);
+}
+
+// The terminal or the SSH session the daemon ran in goes away (SIGHUP), or a quit key
+// (SIGQUIT): uncaught, either would kill it with the wheels turning.
+TEST(ProcessFaults, SighupAndSigquitMidRunStopTheRobotLikeSigterm) {
+  for (const int signal : {SIGHUP, SIGQUIT}) {
+    TempDir dir;
+    RealtimeRobot robot(dir);
+    auto& [emu, emu_start, daemon, client] = robot;
+    ASSERT_TRUE(emu.ready.is_object()) << "khepera-emu did not start";
+    ASSERT_TRUE(daemon.running);
+    const json started = client.call("start");
+    ASSERT_EQ(error_code(started), 0) << started.dump();
+    const std::string run = started["result"]["run"];
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    const auto [t_term, code, err, exit_ms] = daemon.terminate(signal);
+    EXPECT_EQ(code, 0) << "signal " << signal << ": " << err;
+    EXPECT_LT(exit_ms, 2000.0);
+    const json summary = read_json(dir / "runs/" + run + "/summary.json");
+    EXPECT_EQ(summary["state"], "stopped") << summary.dump();
+    EXPECT_EQ(summary["robot_stopped"], true) << summary.dump();
+  }
 }
 
 TEST(ProcessFaults, SigtermWithTheRobotUnpluggedStillExitsZeroWithin2s) {
