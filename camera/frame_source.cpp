@@ -10,8 +10,19 @@ namespace coverd::camera {
 struct FileSource::Impl {
   cv::VideoCapture capture;
   bool jpeg_luma = false;  // packets are JPEG images, decoded to their Y component
-  cv::Mat pending;         // a frame read ahead while probing
+  cv::Mat pending;         // a frame read ahead while probing (its packet is still `packet`)
   cv::Mat packet;
+  std::int64_t frames = 0;  // frames returned so far
+
+  // imdecode leaves its destination as it was when the data does not decode: a fresh one each
+  // time, or a broken frame would pass for the one before it.
+  bool decode(int flags, cv::Mat& out) const {
+    cv::Mat decoded;
+    cv::imdecode(packet, flags, &decoded);
+    if (decoded.empty()) return false;
+    out = decoded;
+    return true;
+  }
 
   // Motion JPEG in raw mode: the demuxer's packets, each one JPEG image. Keeps raw mode only
   // when the first packet decodes.
@@ -19,12 +30,10 @@ struct FileSource::Impl {
     const int mjpg = cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
     if (static_cast<int>(capture.get(cv::CAP_PROP_FOURCC)) != mjpg) return;
     if (!capture.set(cv::CAP_PROP_FORMAT, -1)) return;
-    if (capture.read(packet) && !packet.empty() && packet.rows == 1) {
-      cv::imdecode(packet, cv::IMREAD_GRAYSCALE, &pending);
-      if (!pending.empty()) {
-        jpeg_luma = true;
-        return;
-      }
+    if (capture.read(packet) && !packet.empty() && packet.rows == 1 &&
+        decode(cv::IMREAD_GRAYSCALE, pending)) {
+      jpeg_luma = true;
+      return;
     }
     pending.release();
     capture.set(cv::CAP_PROP_FORMAT, CV_8UC3);
@@ -59,24 +68,41 @@ FileSource::FileSource(const std::string& path, bool luma)
 FileSource::~FileSource() = default;
 
 ReadResult FileSource::read(cv::Mat& out) {
-  if (!impl_->pending.empty()) {
-    out = impl_->pending;
-    impl_->pending = cv::Mat();
-    return {};
-  }
+  return next(out, false);
+}
+
+ReadResult FileSource::read_colour(cv::Mat& out) {
+  return next(out, true);
+}
+
+ReadResult FileSource::next(cv::Mat& out, bool colour) {
+  Impl& d = *impl_;
+  const auto broken = [&] {
+    return ReadResult{ReadStatus::end,
+                      path_ + ": frame " + std::to_string(d.frames + 1) + " does not decode"};
+  };
   try {
-    if (impl_->jpeg_luma) {
-      if (!impl_->capture.read(impl_->packet) || impl_->packet.empty())
-        return {ReadStatus::end, {}};
-      cv::imdecode(impl_->packet, cv::IMREAD_GRAYSCALE, &out);
-      if (out.empty()) return {ReadStatus::end, path_ + ": a frame that does not decode"};
-      return {};
+    if (d.jpeg_luma) {
+      if (!d.pending.empty()) {  // the probe's frame: its packet is still at hand
+        if (colour && !d.decode(cv::IMREAD_COLOR, d.pending)) return broken();
+        out = d.pending;
+        d.pending = cv::Mat();
+      } else {
+        if (!d.capture.read(d.packet) || d.packet.empty()) return {ReadStatus::end, {}};
+        if (!d.decode(colour ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE, out)) return broken();
+      }
+    } else if (!d.capture.read(out) || out.empty()) {
+      return {ReadStatus::end, {}};
     }
-    if (impl_->capture.read(out) && !out.empty()) return {};
   } catch (const cv::Exception& e) {
     return {ReadStatus::end, path_ + ": " + e.err};
   }
-  return {ReadStatus::end, {}};
+  ++d.frames;
+  return {};
+}
+
+std::int64_t FileSource::frames_read() const {
+  return impl_->frames;
 }
 
 double FileSource::fps() const {

@@ -33,6 +33,10 @@ class FrameSource {
   // The next frame: CV_8UC3 BGR, or CV_8UC1 luma (a camera's YUYV Y plane, which is already
   // eq. (1)'s greyscale). Blocks at most the source's read timeout.
   virtual ReadResult read(cv::Mat& out) = 0;
+  // The next frame in colour (CV_8UC3 BGR), for a reference image, whose red pixels are the
+  // obstacles: a source that delivers luma to save work converts or decodes this one in full.
+  // Only a source with no colour at all (a greyscale camera) gives CV_8UC1 here.
+  virtual ReadResult read_colour(cv::Mat& out) { return read(out); }
   // "v4l2:/dev/video0", "file:run.mkv", "sim", "none".
   virtual std::string describe() const = 0;
 };
@@ -54,11 +58,14 @@ class FileSource final : public FrameSource {
   explicit FileSource(const std::string& path, bool luma = false);
   ~FileSource() override;
   ReadResult read(cv::Mat& out) override;
+  ReadResult read_colour(cv::Mat& out) override;
   std::string describe() const override { return "file:" + path_; }
   double fps() const;
   std::int64_t frame_count() const;  // as the container says; may be 0 when unknown
+  std::int64_t frames_read() const;  // frames read() and read_colour() have returned
 
  private:
+  ReadResult next(cv::Mat& out, bool colour);
   struct Impl;
   std::string path_;
   std::unique_ptr<Impl> impl_;
@@ -94,12 +101,14 @@ struct V4l2Settings {
 // mailbox and, when the device fails or goes away, closes it and reopens it every retry_ms.
 // read() waits up to read_timeout_ms for a frame newer than the last one it returned, so an
 // unplugged or stalled camera is reported ("unavailable", with the reason) instead of hanging the
-// caller. YUYV frames are delivered as their Y plane (CV_8UC1), others as BGR.
+// caller. YUYV frames are delivered as their Y plane (CV_8UC1), or converted to BGR by
+// read_colour(); others as BGR.
 class V4l2Source final : public FrameSource {
  public:
   explicit V4l2Source(const V4l2Settings& settings);
   ~V4l2Source() override;  // stops the capture thread (may wait for one blocked device read)
   ReadResult read(cv::Mat& out) override;
+  ReadResult read_colour(cv::Mat& out) override;
   std::string describe() const override { return "v4l2:" + settings_.device; }
 
  private:

@@ -2,9 +2,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
 
 #include "camera/coverage_map.hpp"
 #include "camera/frame_source.hpp"
@@ -59,13 +62,24 @@ int run_measure(int argc, char** argv) {
       throw config::InputError(video, "", "the video has no frames");
     camera::check_first_frame(frame, video, in, reference);
     map = std::make_unique<camera::CoverageMap>(in.settings, in.reference);
+    camera::ReadResult last;
     do {
       map->add_frame(frame);
-    } while (source.read(frame).status == camera::ReadStatus::frame);
+    } while ((last = source.read(frame)).status == camera::ReadStatus::frame);
+    // A frame that does not decode, or a file that ends before the frames its container
+    // announces, is a damaged recording: its C would be low with nothing to say why. (Where the
+    // container has no count, FFmpeg estimates it from the duration: one frame of slack.)
+    if (!last.message.empty()) throw std::runtime_error(last.message);
+    const std::int64_t announced = source.frame_count();
+    if (source.frames_read() + 1 < announced)
+      throw config::InputError(video, "",
+                               "the video ends after " + std::to_string(source.frames_read()) +
+                                   " of the " + std::to_string(announced) +
+                                   " frames its container announces (cut short?)");
   } catch (const config::InputError& e) {
     std::fprintf(stderr, "coverd measure: %s\n", e.what());
     return cli::kBadInput;
-  } catch (const std::runtime_error& e) {  // the video cannot be opened
+  } catch (const std::runtime_error& e) {  // the video cannot be opened, or a frame decoded
     std::fprintf(stderr, "coverd measure: %s\n", e.what());
     return cli::kBadInput;
   } catch (const std::invalid_argument& e) {  // a frame of another size or type mid-stream

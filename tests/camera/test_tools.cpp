@@ -4,11 +4,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <vector>
 
 #include "camera/map_image.hpp"
 #include "camera/renderer.hpp"
@@ -199,6 +202,36 @@ TEST(MeasureTool, BadInputIsNamedWithExitCodeTwo) {
                          run.reference, "--config", run.config});
   EXPECT_EQ(b.code, 2);
   EXPECT_NE(b.err.find("none.avi"), std::string::npos);
+}
+
+// A recording damaged on the way (a copy cut short, a frame overwritten) would otherwise give a
+// low C with nothing to say why.
+TEST(MeasureTool, ADamagedRecordingIsBadInput) {
+  TempDir dir;
+  const SmallRun run = small_run(dir, 12);
+  std::string bytes;
+  {
+    std::ifstream in(run.video, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  // Each frame of a Motion-JPEG AVI is one JPEG image, starting with the SOI marker FF D8 FF.
+  std::vector<std::size_t> soi;
+  for (std::size_t i = bytes.find("\xff\xd8\xff"); i != std::string::npos;
+       i = bytes.find("\xff\xd8\xff", i + 1))
+    soi.push_back(i);
+  ASSERT_EQ(soi.size(), 12U);
+  std::string broken = bytes;
+  std::fill_n(broken.begin() + static_cast<std::ptrdiff_t>(soi[5]), 64, '\0');
+  write_text(dir / "broken.avi", broken);
+  const BadInput b = measure(dir / "broken.avi", run.reference, run.config);
+  EXPECT_EQ(b.code, 2);
+  EXPECT_NE(b.err.find("broken.avi: frame 6 does not decode"), std::string::npos) << b.err;
+
+  write_text(dir / "cut.avi", bytes.substr(0, soi[7]));
+  const BadInput c = measure(dir / "cut.avi", run.reference, run.config);
+  EXPECT_EQ(c.code, 2);
+  EXPECT_NE(c.err.find("cut.avi: the video ends after 7 of the 12 frames"), std::string::npos)
+      << c.err;
 }
 
 TEST(MeasureTool, AnUnwritableMapIsARuntimeFailure) {
