@@ -31,7 +31,7 @@ struct V4l2Source::Impl {
   // Capture thread: (re)open, read, post; on failure note why, close, wait retry_ms.
   void run() {
     cv::VideoCapture capture;
-    cv::Mat raw, frame;
+    cv::Mat raw;
     while (!stop_requested()) {
       if (!capture.isOpened()) {
         std::string why = open(capture);
@@ -48,12 +48,9 @@ struct V4l2Source::Impl {
       } catch (const cv::Exception& e) {
         why = e.err;
       }
-      // YUYV without conversion comes as CV_8UC2, Y in channel 0: eq. (1)'s luma already.
-      if (ok && raw.type() == CV_8UC2) {
-        cv::extractChannel(raw, frame, 0);
-      } else if (ok && (raw.type() == CV_8UC3 || raw.type() == CV_8UC1)) {
-        frame = raw;
-      } else if (ok) {
+      // YUYV without conversion comes as CV_8UC2 (posted as it is: the reader takes its Y plane,
+      // or converts it to colour for a reference), others as BGR or grey.
+      if (ok && raw.type() != CV_8UC2 && raw.type() != CV_8UC3 && raw.type() != CV_8UC1) {
         ok = false;
         why = "frames of an unexpected type (OpenCV type " + std::to_string(raw.type()) + ")";
       }
@@ -63,7 +60,7 @@ struct V4l2Source::Impl {
         wait_retry();
         continue;
       }
-      post(frame);
+      post(raw);
     }
   }
 
@@ -121,13 +118,19 @@ struct V4l2Source::Impl {
 
   // Caller's side: a frame newer than the last taken, or why there is none. Waits for a new
   // frame or a new failure, so a caller retrying on a missing device is paced by retry_ms.
-  ReadResult take(cv::Mat& out) {
+  // A YUYV frame is handed over as its Y plane, eq. (1)'s luma already, or in colour.
+  ReadResult take(cv::Mat& out, bool colour) {
     std::unique_lock lock(mutex);
     const std::uint64_t seen_failures = failures;
     wake.wait_for(lock, std::chrono::milliseconds(settings.read_timeout_ms),
                   [&] { return sequence != taken || failures != seen_failures; });
     if (sequence != taken) {
-      mailbox.copyTo(out);
+      if (mailbox.type() != CV_8UC2)
+        mailbox.copyTo(out);
+      else if (colour)
+        cv::cvtColor(mailbox, out, cv::COLOR_YUV2BGR_YUYV);
+      else
+        cv::extractChannel(mailbox, out, 0);
       taken = sequence;
       return {};
     }
@@ -154,7 +157,11 @@ V4l2Source::V4l2Source(const V4l2Settings& settings)
 V4l2Source::~V4l2Source() = default;
 
 ReadResult V4l2Source::read(cv::Mat& out) {
-  return impl_->take(out);
+  return impl_->take(out, false);
+}
+
+ReadResult V4l2Source::read_colour(cv::Mat& out) {
+  return impl_->take(out, true);
 }
 
 }  // namespace coverd::camera

@@ -1,5 +1,6 @@
 #include "daemon/service/camera_feed.hpp"
 
+#include <spdlog/spdlog.h>
 #include <sys/stat.h>
 
 #include <boost/asio/post.hpp>
@@ -35,7 +36,7 @@ camera::MapSettings settings_for(const CameraFeedOptions& o, bool sim) {
   return camera::map_settings(o.config);  // throws when camera.corners is absent
 }
 
-// CoverageMap wants a BGR reference; a camera's luma frame becomes grey BGR (no obstacles).
+// CoverageMap wants a BGR reference; a greyscale camera's frame becomes grey BGR (no obstacles).
 cv::Mat as_bgr(const cv::Mat& frame) {
   if (frame.type() == CV_8UC3) return frame.clone();
   cv::Mat bgr;
@@ -218,7 +219,7 @@ bool CameraFeed::ensure_source() {
 
 // The next frame into `frame`. For "sim" with wait_for_time, only once simulated time has
 // reached the next frame's time; false when there is no frame (yet).
-bool CameraFeed::acquire(cv::Mat& frame, bool wait_for_time) {
+bool CameraFeed::acquire(cv::Mat& frame, bool wait_for_time, bool colour) {
   if (!ensure_source()) return false;
   if (sim_) {
     const auto p = true_position_();
@@ -241,7 +242,7 @@ bool CameraFeed::acquire(cv::Mat& frame, bool wait_for_time) {
         std::max(now - std::chrono::seconds(1), next_file_frame_) +
         std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(file_period_s_));
   }
-  const camera::ReadResult r = source_->read(frame);
+  const camera::ReadResult r = colour ? source_->read_colour(frame) : source_->read(frame);
   switch (r.status) {
     case camera::ReadStatus::frame:
       set_link(true, source_->describe());
@@ -260,19 +261,32 @@ bool CameraFeed::acquire(cv::Mat& frame, bool wait_for_time) {
   return false;
 }
 
+std::string CameraFeed::take_reference(cv::Mat& reference) {
+  cv::Mat frame;
+  bool got = false;
+  for (int i = 0; i < 3 && !got; ++i) got = acquire(frame, false, true);
+  if (!got) return last_link_message_.empty() ? std::string("no frame") : last_link_message_;
+  if (frame.type() != CV_8UC3)
+    spdlog::warn(
+        "the reference frame from {} has no colour: no red obstacles can be told in it, "
+        "so A_o is 0 (set camera.reference to a colour image of the arena)",
+        source_ ? source_->describe() : options_.config.camera.source);
+  reference = as_bgr(frame);
+  return {};
+}
+
 std::string CameraFeed::begin_map() {
-  cv::Mat reference = file_reference_;
+  // The newest reference wins: one captured on request, then camera.reference, then the
+  // rendered arena, then a frame taken now.
+  cv::Mat reference = captured_reference_;
+  if (reference.empty()) reference = file_reference_;
   if (reference.empty() && sim_) {
     if (!ensure_source()) return last_link_message_;
     reference = renderer_->reference();
   }
-  if (reference.empty()) reference = captured_reference_;
   if (reference.empty()) {
-    cv::Mat frame;
-    bool got = false;
-    for (int i = 0; i < 3 && !got; ++i) got = acquire(frame, false);
-    if (!got) return "no frame to take as the reference: " + last_link_message_;
-    reference = as_bgr(frame);
+    const std::string why = take_reference(reference);
+    if (!why.empty()) return "no frame to take as the reference: " + why;
   }
   try {
     map_ = std::make_unique<camera::CoverageMap>(settings_for(options_, sim_), reference);
@@ -321,12 +335,8 @@ void CameraFeed::execute(Command& c) {
         if (!ensure_source()) why = last_link_message_;
       } else {
         cv::Mat frame;
-        bool got = false;
-        for (int i = 0; i < 3 && !got; ++i) got = acquire(frame, false);
-        if (got)
-          captured_reference_ = as_bgr(frame);
-        else
-          why = last_link_message_.empty() ? "no frame" : last_link_message_;
+        why = take_reference(frame);
+        if (why.empty()) captured_reference_ = frame;
       }
       if (c.done)
         post([done = std::move(c.done), why] {

@@ -77,8 +77,10 @@ class CameraFeed final : public CoverageFeed {
   void push(Command c);
   void thread_main();
   void execute(Command& c);
-  bool acquire(cv::Mat& frame, bool wait_for_time);  // camera thread
-  bool ensure_source();                              // camera thread
+  // Camera thread. `colour`: a frame for a reference, read in colour (FrameSource::read_colour).
+  bool acquire(cv::Mat& frame, bool wait_for_time, bool colour = false);
+  std::string take_reference(cv::Mat& reference);  // a frame now, as BGR; or why there is none
+  bool ensure_source();                            // camera thread
   void set_link(bool up, const std::string& message);
   void post_areas();
   void post(std::function<void()> f);
