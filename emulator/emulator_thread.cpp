@@ -83,6 +83,17 @@ std::error_code EmulatorThread::start(std::string& detail) {
   return ec;
 }
 
+void EmulatorThread::place(const TruePose& pose) {
+  if (!state_) return;
+  boost::asio::post(state_->io, [this, pose] {
+    SimRobot& robot = state_->robot;
+    robot.place(pose);
+    std::lock_guard lock(mutex_);
+    truth_.pose = robot.pose();
+    truth_.in_contact = robot.in_contact();
+  });
+}
+
 void EmulatorThread::stop() {
   if (!thread_.joinable()) return;
   boost::asio::post(state_->io, [this] {

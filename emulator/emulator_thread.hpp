@@ -57,6 +57,9 @@ class EmulatorThread {
   std::string tty() const;
   const std::string& link() const { return setup_.server.link_path; }
   EmulatorTruth truth() const;
+  // Puts the robot down at `pose`, at rest (SimRobot::place), on the emulator's thread before
+  // the next command it serves; truth() shows it once done. Does nothing before start().
+  void place(const TruePose& pose);
   std::vector<std::string> commands() const;
   FaultCounts faults() const;
   std::vector<std::string> events() const;  // disconnects, resets, errors, in order

@@ -18,7 +18,7 @@ constexpr double kContactMargin_m = 0.0005;  // in_contact() within this of touc
 constexpr double kContactTol_m = 1e-7;
 constexpr double kCollisionSlip_m = 0.001;  // wheel travel lost in one episode: a collision // how
                                             // close a blocked move stops to contact
-constexpr double kPulsesPerUnitS = 100.0;  // one unit is one pulse per 10 ms
+constexpr double kPulsesPerUnitS = 100.0;   // one unit is one pulse per 10 ms
 
 std::uint64_t splitmix64(std::uint64_t x) {
   x += 0x9e3779b97f4a7c15ULL;
@@ -51,6 +51,17 @@ SimRobot::SimRobot(const config::World& world, const config::RobotParams& robot,
   accel_units_s_ = params_.accel_m_s2 / robot_.speed_unit_m_s();
   std::normal_distribution<double> unit(0.0, 1.0);
   for (Wheel& w : wheels_) w.scale_error = params_.odometry_noise * unit(motion_rng_);
+  clearance_ = geometry_.clearance({pose_.x_m, pose_.y_m});
+  in_contact_ = clearance_ < robot_.radius_m() + kContactMargin_m;
+}
+
+void SimRobot::place(const TruePose& pose) {
+  pose_ = pose;
+  for (Wheel& w : wheels_) {
+    w.position_mode = false;
+    w.target_speed = 0.0;
+    w.speed = 0.0;
+  }
   clearance_ = geometry_.clearance({pose_.x_m, pose_.y_m});
   in_contact_ = clearance_ < robot_.radius_m() + kContactMargin_m;
 }

@@ -57,6 +57,9 @@ class SimRobot {
   void set_speed(int left, int right);  // D: pulses per 10 ms, clamped to -127..127
   void set_pwm(int left, int right);    // P: -255..255, open loop (255 ~ full speed)
   void set_position_target(std::int32_t left, std::int32_t right);  // C, with the J profile
+  // Not a command: the body is lifted and put down at `pose`, at rest, as a hand puts the robot
+  // back at its start between runs. The encoders keep their counts.
+  void place(const TruePose& pose);
   void set_profile(int max_speed_left, int acc_left, int max_speed_right, int acc_right);  // J
   void set_counters(std::int32_t left, std::int32_t right);                                // G
   void reset();  // power-on: counters 0, motors stopped, default profile; the pose stays

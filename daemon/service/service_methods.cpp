@@ -135,6 +135,13 @@ std::optional<rpc::Error> Service::start_run(const std::string& name, std::strin
   }
   run_ = std::move(run);
   id = run_->id;
+  // Replay mode: every run starts where the world file puts the robot, as a hand puts the real
+  // one back; left where the last run ended, the emulated robot would start there while the
+  // odometry starts at the world's start pose.
+  if (auto* emu = device_->emulator()) {
+    const auto& start = options_.world.start;
+    emu->place({start.x_m, start.y_m, start.theta_deg * std::numbers::pi / 180.0});
+  }
   feed_->begin_run([this, id](std::error_code ec, const std::string& message) {
     if (!run_ || run_->id != id) return;
     if (ec) {

@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <vector>
 
 #include "daemon/daemon_fixture.hpp"
 
@@ -150,6 +152,45 @@ TEST(DaemonRun, SigtermMidRunStopsTheRobotAndWritesTheSummary) {
   const auto trace = read_jsonl(dir / "runs/" + run + "/trace.jsonl");
   ASSERT_GT(trace.size(), 5u);
   std::printf("SIGTERM: exit after %.0f ms\n", exit_ms);
+}
+
+// Replay mode puts the emulated robot back at the world's start for every run, as a hand puts the
+// real one back: left where the last run stopped, it started the next run there while the
+// odometry started at the world's start pose, and every figure of that run was off.
+TEST(DaemonRun, EveryReplayRunStartsWhereTheWorldPutsTheRobot) {
+  TempDir dir;
+  DaemonSetup setup;
+  setup.clock = "realtime";
+  setup.speedup = 4.0;
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"run"}}})), 0);
+  std::vector<std::vector<json>> traces;
+  for (int k = 0; k < 2; ++k) {
+    const json started = client.call("start");
+    ASSERT_EQ(error_code(started), 0) << started.dump();
+    const std::string run = started["result"]["run"];
+    std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // into the first strip
+    ASSERT_EQ(error_code(client.call("stop")), 0);
+    auto end = client.next_event("run", std::chrono::seconds(5));
+    while (end && (*end)["params"]["state"] == "started")
+      end = client.next_event("run", std::chrono::seconds(5));
+    ASSERT_TRUE(end) << "run " << k + 1 << " did not end";
+    traces.push_back(read_jsonl(dir / "runs/" + run + "/trace.jsonl"));
+    ASSERT_GT(traces.back().size(), 5u);
+  }
+  const auto at = [](const json& p) {
+    return std::array{p["x_m"].get<double>(), p["y_m"].get<double>()};
+  };
+  const auto [x0, y0] = at(traces[0].front());
+  const auto [x1, y1] = at(traces[0].back());
+  EXPECT_GT(std::hypot(x1 - x0, y1 - y0), 0.05) << "the first run should have moved the robot";
+  const auto [x2, y2] = at(traces[1].front());
+  EXPECT_NEAR(x2, x0, 0.002);
+  EXPECT_NEAR(y2, y0, 0.002);
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 
 TEST(DaemonRun, ALostLinkFailsTheRunWithAReason) {
