@@ -78,6 +78,14 @@ class Session : public std::enable_shared_from_this<Session> {
     }
   }
 
+  // The client has sent all it will (a shutdown of its side, as `socat` does at the end of its
+  // input): the session ends once every request it made is done with and the answers are
+  // written, and not while it is subscribed (the events are what it is waiting for).
+  void request_done() {
+    if (unanswered_ > 0) --unanswered_;
+    if (peer_done_ && unanswered_ == 0 && topics == 0) close_after_flush();
+  }
+
   void detach() { server_ = nullptr; }
   const PeerCredentials& peer() const { return peer_; }
   bool closed() const { return closed_; }
@@ -89,8 +97,8 @@ class Session : public std::enable_shared_from_this<Session> {
  private:
   asio::awaitable<void> read_loop([[maybe_unused]] std::shared_ptr<Session> self) {
     std::array<char, 8192> buffer;
+    boost::system::error_code ec;
     while (!closed_ && !closing_) {
-      boost::system::error_code ec;
       const std::size_t n = co_await socket_.async_read_some(
           asio::buffer(buffer), asio::redirect_error(asio::use_awaitable, ec));
       if (ec) break;
@@ -103,7 +111,13 @@ class Session : public std::enable_shared_from_this<Session> {
       pending_.erase(0, begin);
       if (!closing_ && pending_.size() > rpc::kMaxLineBytes + 1) reject_long_line();
     }
-    if (!closing_) close();
+    if (closing_ || closed_) co_return;
+    if (ec == asio::error::eof) {  // the client's side is shut: answer what it asked, then close
+      peer_done_ = true;
+      if (unanswered_ == 0 && topics == 0) close_after_flush();
+      co_return;
+    }
+    close();
   }
 
   void handle_line(std::string_view line) {
@@ -119,6 +133,7 @@ class Session : public std::enable_shared_from_this<Session> {
       return;
     }
     idle_timer_.cancel();  // a real client: from now on it may stay silent (a subscriber)
+    if (!parsed.request->notification) ++unanswered_;  // until its Responder is let go
     if (server_) server_->dispatch(shared_from_this(), *parsed.request);
   }
 
@@ -178,11 +193,27 @@ class Session : public std::enable_shared_from_this<Session> {
   bool writing_ = false;
   bool closing_ = false;
   bool closed_ = false;
+  int unanswered_ = 0;      // requests dispatched whose Responder is still held
+  bool peer_done_ = false;  // the client shut its side of the connection
 };
 
+namespace {
+// Held by a request's Responder: tells the session once the request is done with, answered or
+// (never expected) dropped unanswered, so a session whose client has shut its side may close.
+struct RequestDone {
+  explicit RequestDone(std::weak_ptr<Session> s) : session(std::move(s)) {}
+  RequestDone(const RequestDone&) = delete;  // one per request: its end is told once
+  RequestDone& operator=(const RequestDone&) = delete;
+  ~RequestDone() {
+    if (auto s = session.lock()) s->request_done();
+  }
+  std::weak_ptr<Session> session;
+};
+}  // namespace
+
 Responder::Responder(std::weak_ptr<Session> session, json id, bool notification)
-    : Responder([session = std::move(session), id = std::move(id), notification](
-                    const json* result, const rpc::Error* error) {
+    : Responder([done = notification ? nullptr : std::make_shared<RequestDone>(session), session,
+                 id = std::move(id), notification](const json* result, const rpc::Error* error) {
         if (notification) return;
         if (auto s = session.lock())
           s->send(std::make_shared<const std::string>(result ? rpc::result_line(id, *result)

@@ -3,12 +3,17 @@
 
 #include <gtest/gtest.h>
 #include <sys/socket.h>
+#include <sys/time.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <cstdio>
 #include <future>
 #include <thread>
+#include <vector>
 
 #include "daemon/rpc_client.hpp"
 #include "daemon/service/control_server.hpp"
@@ -22,11 +27,23 @@ using testing::RpcClient;
 
 class EchoHandler : public RequestHandler {
  public:
+  explicit EchoHandler(boost::asio::io_context& io) : io_(io) {}
   void on_request(const PeerCredentials& peer, const rpc::Request& request,
                   const Responder& respond) override {
     if (request.method == "whoami") return respond.result({{"uid", peer.uid}});
+    if (request.method == "big") return respond.result({{"pad", std::string(300000, 'x')}});
+    if (request.method == "later") {  // answered from a timer, as a stop is at the run's end
+      auto timer = std::make_shared<boost::asio::steady_timer>(io_, std::chrono::milliseconds(50));
+      timer->async_wait([timer, respond](const boost::system::error_code&) {
+        respond.result({{"later", true}});
+      });
+      return;
+    }
     respond.error(rpc::make_error(rpc::Code::method_not_found, "no " + request.method));
   }
+
+ private:
+  boost::asio::io_context& io_;
 };
 
 class ServerTest : public ::testing::Test {
@@ -62,7 +79,7 @@ class ServerTest : public ::testing::Test {
   }
   std::chrono::milliseconds stuck_after_{0};  // off unless a test's fixture sets it
   boost::asio::io_context io_{1};
-  EchoHandler handler_;
+  EchoHandler handler_{io_};
   std::string path_;
   std::unique_ptr<ControlServer> server_;
   std::thread work_;
@@ -76,6 +93,40 @@ TEST_F(ServerTest, HelloThenAnswersInOrder) {
   // A notification (no id) is not answered; the next request is.
   c.send_raw("{\"jsonrpc\":\"2.0\",\"method\":\"whoami\"}\n");
   EXPECT_EQ(c.call("whoami")["id"], 3);
+}
+
+// `echo '{..}' | socat - UNIX-CONNECT:..` shuts its side once its input is sent: the answers,
+// a late one and a long one included, must still come, whole, and then the end of the stream.
+TEST_F(ServerTest, AClientThatShutsItsSideGetsEveryAnswerInFullThenTheEnd) {
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", path_.c_str());
+  ASSERT_EQ(::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr), 0);
+  const timeval limit{5, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &limit, sizeof limit);
+  const std::string requests =
+      "{\"jsonrpc\":\"2.0\",\"id\":1,\"method\":\"later\"}\n"
+      "{\"jsonrpc\":\"2.0\",\"id\":2,\"method\":\"big\"}\n";
+  ASSERT_EQ(::write(fd, requests.data(), requests.size()), static_cast<ssize_t>(requests.size()));
+  ::shutdown(fd, SHUT_WR);
+  std::string got;
+  char buffer[65536];
+  ssize_t n = 0;
+  while ((n = ::read(fd, buffer, sizeof buffer)) > 0)
+    got.append(buffer, static_cast<std::size_t>(n));
+  ::close(fd);
+  EXPECT_EQ(n, 0) << "the server should end the stream once it has answered";
+  std::vector<json> lines;
+  for (std::size_t begin = 0, nl; (nl = got.find('\n', begin)) != std::string::npos; begin = nl + 1)
+    lines.push_back(json::parse(got.substr(begin, nl - begin)));
+  ASSERT_EQ(lines.size(), 3U) << got.size() << " bytes";
+  EXPECT_EQ(lines[0]["method"], "hello");
+  EXPECT_EQ(lines[1]["id"], 2);
+  EXPECT_EQ(lines[1]["result"]["pad"].get<std::string>().size(), 300000U);
+  EXPECT_EQ(lines[2]["id"], 1);
+  EXPECT_EQ(lines[2]["result"]["later"], true);
 }
 
 TEST_F(ServerTest, ASlowSubscriberLosesOldMetricsAndNeverBlocksThePublisher) {
