@@ -75,11 +75,12 @@ class Client {
       throw Failure{kCannotConnect, "cannot connect to " + path + ": " + std::strerror(err)};
     }
     const auto hello = next(std::chrono::seconds(5));
-    if (!hello || hello->value("method", "") != "hello")
-      throw Failure{kCannotConnect, path + " did not greet like coverd (no hello)"};
-    if (hello->contains("error"))
+    // A daemon with every client slot taken answers with an error line instead of its hello.
+    if (hello && hello->contains("error") && (*hello)["error"].is_object())
       throw Failure{kCannotConnect, "coverd refused the connection: " +
                                         (*hello)["error"].value("message", std::string())};
+    if (!hello || hello->value("method", "") != "hello")
+      throw Failure{kCannotConnect, path + " did not greet like coverd (no hello)"};
   }
 
   void send(const json& message) {

@@ -70,6 +70,10 @@ TEST_F(DaemonSocket, AtMostMaxClientsTheDefault64) {
   const auto refusal = extra.next();
   ASSERT_TRUE(refusal);
   EXPECT_EQ((*refusal)["error"]["data"]["class"], "too_many_clients");
+  // coverctl tells the user so, not that something other than coverd holds the socket.
+  const auto ctl = run({kCoverctl, "--socket", socket(), "status"});
+  EXPECT_EQ(ctl.code, 3);
+  EXPECT_NE(ctl.err.find("refused the connection: too many clients"), std::string::npos) << ctl.err;
   clients.pop_back();
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   RpcClient later(socket());
