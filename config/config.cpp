@@ -1,6 +1,7 @@
 #include "config/config.hpp"
 
 #include <arpa/inet.h>
+#include <sys/un.h>
 
 #include <algorithm>
 #include <array>
@@ -183,7 +184,16 @@ void read_control(const Reader& r, Config& c) {
   const auto idle_timeout = o.optional("idle_timeout_ms");
   const auto max_clients = o.optional("max_clients");
   o.finish();
-  if (socket) c.control_socket = socket->non_empty_string();
+  if (socket) {
+    c.control_socket = socket->non_empty_string();
+    // A Unix socket's path must fit sockaddr_un with its NUL; too long, binding would fail at
+    // start with only "File name too long".
+    constexpr std::size_t kMaxPath = sizeof(sockaddr_un::sun_path) - 1;
+    if (c.control_socket.size() > kMaxPath)
+      socket->fail_message("a socket path of at most " + std::to_string(kMaxPath) +
+                           " bytes (a Unix socket's limit); this one has " +
+                           std::to_string(c.control_socket.size()));
+  }
   if (idle_timeout) c.control_idle_timeout_ms = idle_timeout->integer(0, 3600000);
   if (max_clients) c.control_max_clients = max_clients->integer(1, 1024);
 }

@@ -242,6 +242,8 @@ const Rejected kRejected[] = {
      "expected one of: diameter_m, wheel_base_m, mm_per_pulse, ir_sensors"},
     {"socket_number", R"({"control": {"socket": 1}})", "control.socket", "non-empty string"},
     {"socket_empty", R"({"control": {"socket": ""}})", "control.socket", "non-empty string"},
+    {"socket_too_long", R"({"control": {"socket": "/tmp/)" + std::string(110, 's') + R"(.sock"}})",
+     "control.socket", "at most 107 bytes (a Unix socket's limit); this one has 120"},
     {"control_unknown", R"({"control": {"path": "/x"}})", "control.path",
      "expected one of: socket, idle_timeout_ms, max_clients"},
     {"max_clients_zero", R"({"control": {"max_clients": 0}})", "control.max_clients",
