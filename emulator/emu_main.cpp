@@ -4,6 +4,7 @@
 #include <boost/asio/signal_set.hpp>
 #include <boost/program_options.hpp>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -131,10 +132,13 @@ std::optional<int> parse(int argc, char** argv, Options& out) {
     return usage_error("--clock must be lockstep or realtime, not '" + clock + "'");
   if (dt_ms < 1 || dt_ms > 1000) return usage_error("--dt-ms must be within 1..1000");
   out.server.dt_s = dt_ms / 1000.0;
-  if (!(out.server.speedup > 0.0)) return usage_error("--speedup must be > 0");
+  if (!(out.server.speedup > 0.0) || !std::isfinite(out.server.speedup))
+    return usage_error("--speedup must be a finite number > 0");
   if (out.server.baud < 0) return usage_error("--baud must be >= 0");
-  if (out.model.odometry_noise < 0 || out.model.ir_noise < 0)
-    return usage_error("noise figures must be >= 0");
+  // NaN passes a plain "< 0" test: a NaN IR noise would blind every sensor.
+  if (!(out.model.odometry_noise >= 0) || !(out.model.ir_noise >= 0) ||
+      !std::isfinite(out.model.odometry_noise) || !std::isfinite(out.model.ir_noise))
+    return usage_error("noise figures must be finite numbers >= 0");
   try {
     for (const auto& spec : faults) out.server.faults.push_back(emu::parse_fault(spec));
   } catch (const std::invalid_argument& e) {
@@ -186,8 +190,10 @@ int main(int argc, char** argv) {
     std::cerr << "khepera-emu: " << detail << '\n';
     return 1;
   }
-  std::printf("{\"event\":\"ready\",\"tty\":\"%s\",\"link\":\"%s\"}\n", server.tty().c_str(),
-              options.server.link_path.c_str());
+  // Built as JSON, not printed into a template: a link path may hold quotes or backslashes.
+  const nlohmann::json ready = {
+      {"event", "ready"}, {"tty", server.tty()}, {"link", options.server.link_path}};
+  std::printf("%s\n", ready.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
   std::fflush(stdout);
 
   boost::asio::signal_set signals(io, SIGINT, SIGTERM);

@@ -51,6 +51,9 @@ TEST(KheperaEmu, BadUsageExitsTwoWithAReason) {
       {{"--world", kWorld, "--link", link, "--fault", "explode=0.1"}, "unknown kind 'explode'"},
       {{"--world", kWorld, "--link", link, "--fault", "drop=2"}, "RATE"},
       {{"--world", kWorld, "--link", link, "--speedup", "0"}, "--speedup"},
+      {{"--world", kWorld, "--link", link, "--speedup", "inf"}, "--speedup"},
+      {{"--world", kWorld, "--link", link, "--ir-noise", "nan"}, "noise"},
+      {{"--world", kWorld, "--link", link, "--odometry-noise", "-0.1"}, "noise"},
       {{"--world", kWorld, "--link", link, "--frobnicate"}, "frobnicate"},
   };
   for (const auto& c : cases) {
@@ -89,7 +92,8 @@ TEST(KheperaEmu, RefusesToReplaceAFileThatIsNotASymlink) {
 
 TEST(KheperaEmu, ReadyLineLinkAnswersAndCleanExitOnSigterm) {
   TempDir dir;
-  const std::string link = (dir.path / "khepera").string();
+  // A quote and a backslash in the link's name: the ready line is still JSON.
+  const std::string link = (dir.path / "khe\"pe\\ra").string();
   const std::string trace = (dir.path / "trace.jsonl").string();
   auto child = testing::spawn(
       {kEmu, "--world", kWorld, "--link", link, "--clock", "lockstep", "--trace", trace});
