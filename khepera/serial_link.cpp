@@ -102,9 +102,13 @@ std::unique_ptr<SerialLink> SerialLink::open(const asio::any_io_executor& ex,
     detail = with_holders(path);
     return nullptr;
   }
+  std::optional<termios> saved;
+  if (termios t{}; ::tcgetattr(fd.fd, &t) == 0) saved = t;
   if (::ioctl(fd.fd, TIOCEXCL) != 0 || !configure_tty(fd.fd, baud)) {
     ec = errno_code();
     detail = "cannot configure " + path + ": " + ec.message();
+    if (saved) ::tcsetattr(fd.fd, TCSANOW, &*saved);
+    ::ioctl(fd.fd, TIOCNXCL);
     return nullptr;
   }
   asio::serial_port port(ex);
@@ -117,11 +121,12 @@ std::unique_ptr<SerialLink> SerialLink::open(const asio::any_io_executor& ex,
   }
   fd.release();
   ec.clear();
-  return std::unique_ptr<SerialLink>(new SerialLink(std::move(port), path, baud));
+  return std::unique_ptr<SerialLink>(new SerialLink(std::move(port), path, baud, saved));
 }
 
-SerialLink::SerialLink(asio::serial_port port, std::string path, int baud)
-    : port_(std::move(port)), path_(std::move(path)), baud_(baud) {}
+SerialLink::SerialLink(asio::serial_port port, std::string path, int baud,
+                       std::optional<termios> saved)
+    : port_(std::move(port)), path_(std::move(path)), baud_(baud), saved_(saved) {}
 
 SerialLink::~SerialLink() {
   close();
@@ -146,6 +151,9 @@ void SerialLink::close() {
   // open (ours after a reconnect, or another program's) is not refused while a peer such as
   // the emulator still holds the device.
   ::ioctl(port_.native_handle(), TIOCNXCL);
+  // The tty's settings from before open(), put back at once: a close comes after the last
+  // command's reply or its timeout, long after its bytes left at the link's baud.
+  if (saved_) ::tcsetattr(port_.native_handle(), TCSANOW, &*saved_);
   boost::system::error_code ignored;
   port_.close(ignored);
 }

@@ -1,10 +1,14 @@
 #pragma once
 // The production byte link: a tty (a real serial port or a pty slave) through Boost.Asio's
 // serial_port. Raw 8N2 at the configured baud, no flow control, O_NOCTTY, exclusive (TIOCEXCL
-// plus flock). Thread-bound to its executor.
+// plus flock). The tty's own settings are put back when the link closes, so a wrong
+// serial.device (a console, a modem) is not left in raw mode. Thread-bound to its executor.
+
+#include <termios.h>
 
 #include <boost/asio/posix/stream_descriptor.hpp>
 #include <boost/asio/serial_port.hpp>
+#include <optional>
 #include <string>
 
 #include "khepera/link.hpp"
@@ -28,10 +32,11 @@ class SerialLink final : public ByteLink {
   std::string describe() const override;
 
  private:
-  SerialLink(asio::serial_port port, std::string path, int baud);
+  SerialLink(asio::serial_port port, std::string path, int baud, std::optional<termios> saved);
   asio::serial_port port_;
   std::string path_;
   int baud_;
+  std::optional<termios> saved_;  // the tty's settings before open(), put back by close()
 };
 
 class SerialOpener final : public LinkOpener {

@@ -3,7 +3,10 @@
 
 #include "khepera/serial_link.hpp"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <termios.h>
+#include <unistd.h>
 
 #include <boost/asio/io_context.hpp>
 #include <filesystem>
@@ -63,6 +66,34 @@ TEST(SerialLink, ASecondOpenOfAHeldPortIsRefusedNamingTheHolder) {
   first.reset();
   auto third = SerialLink::open(io.get_executor(), pty.slave_path(), 38400, ec, detail);
   EXPECT_TRUE(third) << detail;
+}
+
+// A wrong serial.device (someone's terminal) must not be left in raw 8N2 once the link lets go.
+TEST(SerialLink, TheTtysOwnSettingsAreBackAfterClose) {
+  std::error_code ec;
+  std::string detail;
+  auto pty = emu::PtyPair::open("", ec, detail);
+  ASSERT_FALSE(ec) << detail;
+  const int fd = ::open(pty.slave_path().c_str(), O_RDWR | O_NOCTTY);
+  ASSERT_GE(fd, 0);
+  termios cooked{};
+  ASSERT_EQ(::tcgetattr(fd, &cooked), 0);
+  cooked.c_lflag |= ICANON | ECHO;
+  cooked.c_cflag &= ~static_cast<tcflag_t>(CSTOPB);
+  ASSERT_EQ(::tcsetattr(fd, TCSANOW, &cooked), 0);
+  boost::asio::io_context io;
+  auto link = SerialLink::open(io.get_executor(), pty.slave_path(), 38400, ec, detail);
+  ASSERT_TRUE(link) << detail;
+  termios now{};
+  ASSERT_EQ(::tcgetattr(fd, &now), 0);
+  EXPECT_EQ(now.c_lflag & ICANON, 0U) << "open() sets raw mode";
+  EXPECT_NE(now.c_cflag & CSTOPB, 0U) << "and two stop bits";
+  link.reset();
+  ASSERT_EQ(::tcgetattr(fd, &now), 0);
+  EXPECT_NE(now.c_lflag & ICANON, 0U);
+  EXPECT_NE(now.c_lflag & ECHO, 0U);
+  EXPECT_EQ(now.c_cflag & CSTOPB, 0U);
+  ::close(fd);
 }
 
 TEST(SerialLink, HolderScanFindsThisProcessForItsOwnFile) {
