@@ -104,7 +104,12 @@ std::unique_ptr<SerialLink> SerialLink::open(const asio::any_io_executor& ex,
   }
   std::optional<termios> saved;
   if (termios t{}; ::tcgetattr(fd.fd, &t) == 0) saved = t;
-  if (::ioctl(fd.fd, TIOCEXCL) != 0 || !configure_tty(fd.fd, baud)) {
+  // TIOCEXCL is the tty's flag, cleared at its last close: on a pty whose emulator keeps the
+  // slave open, a client killed before its close() would leave it set, and no one but root
+  // could open the emulator again. There flock alone guards it (released when a process dies).
+  std::error_code canon_ec;
+  const bool pty = std::filesystem::canonical(path, canon_ec).string().starts_with("/dev/pts/");
+  if ((!pty && ::ioctl(fd.fd, TIOCEXCL) != 0) || !configure_tty(fd.fd, baud)) {
     ec = errno_code();
     detail = "cannot configure " + path + ": " + ec.message();
     if (saved) ::tcsetattr(fd.fd, TCSANOW, &*saved);

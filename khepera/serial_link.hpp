@@ -1,8 +1,8 @@
 #pragma once
 // The production byte link: a tty (a real serial port or a pty slave) through Boost.Asio's
 // serial_port. Raw 8N2 at the configured baud, no flow control, O_NOCTTY, exclusive (TIOCEXCL
-// plus flock). The tty's own settings are put back when the link closes, so a wrong
-// serial.device (a console, a modem) is not left in raw mode. Thread-bound to its executor.
+// plus flock; flock alone on a pty). The tty's own settings are put back when the link closes, so a
+// wrong serial.device (a console, a modem) is not left in raw mode. Thread-bound to its executor.
 
 #include <termios.h>
 

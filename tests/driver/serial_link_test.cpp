@@ -5,6 +5,7 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/ioctl.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -62,6 +63,14 @@ TEST(SerialLink, ASecondOpenOfAHeldPortIsRefusedNamingTheHolder) {
   EXPECT_FALSE(second);
   EXPECT_EQ(ec, LinkError::in_use) << ec.message();
   EXPECT_NE(detail.find("in use"), std::string::npos) << detail;
+  // On a pty by flock alone: TIOCEXCL would outlive a client killed before it closes, for as
+  // long as the emulator holds the slave, and lock out every user but root.
+  const int probe = ::open(pty.slave_path().c_str(), O_RDWR | O_NOCTTY);
+  ASSERT_GE(probe, 0);
+  int exclusive = -1;
+  ASSERT_EQ(::ioctl(probe, TIOCGEXCL, &exclusive), 0);
+  EXPECT_EQ(exclusive, 0);
+  ::close(probe);
   // Closing the first releases the port: the next open succeeds.
   first.reset();
   auto third = SerialLink::open(io.get_executor(), pty.slave_path(), 38400, ec, detail);
