@@ -73,6 +73,15 @@ CameraFeed::CameraFeed(asio::any_io_executor ex, CameraFeedOptions options)
   if (!cam.reference.empty()) {
     file_reference_ = camera::load_reference(cam.reference);
     camera::check_map_settings(settings, file_reference_.size(), options_.config);
+    // A camera delivers camera.width x camera.height (V4l2Source refuses anything else): a
+    // reference of another size could map none of its frames.
+    const cv::Size size = file_reference_.size();
+    if (cam.source.rfind("v4l2:", 0) == 0 && (size.width != cam.width || size.height != cam.height))
+      throw config::InputError(options_.config.source.string(), "camera.reference",
+                               cam.reference + " is " + std::to_string(size.width) + " x " +
+                                   std::to_string(size.height) +
+                                   ", not the camera's camera.width x camera.height, " +
+                                   std::to_string(cam.width) + " x " + std::to_string(cam.height));
   }
 }
 
@@ -245,7 +254,9 @@ bool CameraFeed::acquire(cv::Mat& frame, bool wait_for_time, bool colour) {
   const camera::ReadResult r = colour ? source_->read_colour(frame) : source_->read(frame);
   switch (r.status) {
     case camera::ReadStatus::frame:
-      set_link(true, source_->describe());
+      // Frames the map cannot take (another size than the reference) keep the link down: up
+      // with every frame and down with its mapping, it flapped at the frame rate.
+      if (unmappable_.empty()) set_link(true, source_->describe());
       return true;
     case camera::ReadStatus::unavailable:
       set_link(false, r.message.empty() ? source_->describe() + ": no frame" : r.message);
@@ -288,6 +299,7 @@ std::string CameraFeed::begin_map() {
     const std::string why = take_reference(reference);
     if (!why.empty()) return "no frame to take as the reference: " + why;
   }
+  unmappable_.clear();  // a new map, perhaps with another reference: its frames may fit
   try {
     map_ = std::make_unique<camera::CoverageMap>(settings_for(options_, sim_), reference);
   } catch (const std::exception& e) {
@@ -387,8 +399,14 @@ void CameraFeed::thread_main() {
           map_->add_frame(frame_);
           mapped = true;
           if (sim_) mapped_until_s_.store(frame_t_s_);
+          if (!unmappable_.empty()) {
+            unmappable_.clear();
+            set_link(true, source_ ? source_->describe() : options_.config.camera.source);
+          }
         } catch (const std::exception& e) {
-          set_link(false, std::string("a frame the map cannot take: ") + e.what());
+          unmappable_ =
+              options_.config.camera.source + ": a frame the map cannot take: " + e.what();
+          set_link(false, unmappable_);
         }
       }
     }

@@ -118,6 +118,7 @@ class CameraFeed final : public CoverageFeed {
   cv::Mat frame_;
   bool run_active_ = false;
   double frame_t_s_ = 0.0;  // "sim": the robot time of the frame acquired last
+  std::string unmappable_;  // why the last frame read could not be mapped ("" when it could)
   // "sim": the robot time of the last frame in the run's map; negative: none yet, or no run.
   std::atomic<double> mapped_until_s_{-1.0};
   bool thread_link_up_ = false;

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <opencv2/imgcodecs.hpp>
 #include <thread>
 
 #include "config/error.hpp"
@@ -109,6 +110,32 @@ TEST(CameraFeed, ARealCameraNeedsCorners) {
   CameraFeedOptions o;
   o.config.camera.source = "v4l2:/dev/video99";
   EXPECT_THROW(CameraFeed(io.get_executor(), o), config::InputError);
+}
+
+// A camera delivers camera.width x camera.height: a reference of another size would map none of
+// its frames (the link went up and down at the frame rate, C stayed 0), so it is a bad config.
+TEST(CameraFeed, ARealCamerasReferenceHasTheCamerasFrameSize) {
+  const fs::path dir = fs::temp_directory_path() / ("coverd-ref-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string small = (dir / "small.png").string();
+  cv::imwrite(small, cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(128)));
+  asio::io_context io(1);
+  CameraFeedOptions o;
+  o.config.source = "c.json";
+  o.config.camera.source = "v4l2:/dev/video99";
+  o.config.camera.reference = small;
+  o.config.camera.corners =
+      std::array<std::array<double, 2>, 4>{{{10, 230}, {310, 230}, {310, 10}, {10, 10}}};
+  try {
+    CameraFeed feed(io.get_executor(), o);
+    ADD_FAILURE() << "a 320 x 240 reference for a 640 x 480 camera was taken";
+  } catch (const config::InputError& e) {
+    EXPECT_EQ(e.key(), "camera.reference");
+    const std::string what = e.what();
+    EXPECT_NE(what.find("small.png is 320 x 240"), std::string::npos) << what;
+    EXPECT_NE(what.find("640 x 480"), std::string::npos) << what;
+  }
+  fs::remove_all(dir);
 }
 
 TEST(CameraFeed, SimWithoutAnEmulatorSaysSoAndFailsTheRun) {
