@@ -175,7 +175,14 @@ int cmd_status(Client& c, bool as_json) {
     std::cout << s.dump() << '\n';
     return kOk;
   }
-  std::cout << "coverd " << s.value("version", "?") << ": " << s.value("state", "?") << '\n';
+  std::cout << "coverd " << s.value("version", "?") << ": " << s.value("state", "?");
+  if (s.value("paused", false)) {
+    std::cout << " (paused";
+    if (s["metrics"].is_object() && s["metrics"].value("state", "") == "paused")
+      std::cout << ": " << s["metrics"].value("reason", std::string());
+    std::cout << ')';
+  }
+  std::cout << '\n';
   for (const char* link : {"serial", "camera"}) {
     const json l = s["link"].value(link, json::object());
     std::cout << "  " << link << ": " << l.value("state", "?") << " ("

@@ -390,6 +390,7 @@ void Service::on_run_paused(const std::string& reason) {
   publish(Topic::metrics, "metrics", m);
   m["seq"] = seq_;
   record(*run_, run_->files.metrics, m, "metrics.jsonl");
+  run_->last_metrics = std::move(m);  // status shows the pause and why until the run goes on
   update_status();
 }
 

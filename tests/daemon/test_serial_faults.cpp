@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <optional>
 
 #include "daemon/daemon_fixture.hpp"
@@ -31,7 +32,8 @@ struct RunResult {
 };
 
 // Starts a run and collects every notification until it ends (or `limit` passes).
-RunResult run_to_end(RpcClient& client, std::chrono::seconds limit = std::chrono::seconds(60)) {
+RunResult run_to_end(RpcClient& client, std::chrono::seconds limit = std::chrono::seconds(60),
+                     const std::function<void(const Event&)>& on_event = nullptr) {
   RunResult r;
   const auto t0 = Clock::now();
   const json started = client.call("start");
@@ -45,6 +47,7 @@ RunResult run_to_end(RpcClient& client, std::chrono::seconds limit = std::chrono
     const double at = std::chrono::duration<double>(Clock::now() - t0).count();
     Event e{at, m["method"], m["params"]};
     if (e.method == "run" && e.params["state"] != "started") r.end = e.params;
+    if (on_event) on_event(e);
     r.events.push_back(std::move(e));
   };
   for (auto& m : client.events) take(std::move(m));
@@ -238,7 +241,12 @@ TEST(SerialFaults, GarbledAndDroppedRepliesForAWholeRunNeitherStopItNorMoveTheOd
 TEST(SerialFaults, ALineUnpluggedForFiveSecondsPausesTheRunWhichThenResumesAndFinishes) {
   Rig rig;
   ASSERT_NO_FATAL_FAILURE(rig.start({"disconnect@6:5"}, {{"link_loss_timeout_s", 30}}));
-  const RunResult r = run_to_end(*rig.client, std::chrono::seconds(90));
+  std::string status_paused;  // what coverctl status says while the run waits
+  const RunResult r = run_to_end(*rig.client, std::chrono::seconds(90), [&](const Event& e) {
+    if (status_paused.empty() && e.method == "metrics" && e.params["state"] == "paused")
+      status_paused = run({kCoverctl, "--socket", rig.daemon->socket, "status"}).out;
+  });
+  EXPECT_NE(status_paused.find(": running (paused: "), std::string::npos) << status_paused;
   ASSERT_TRUE(r.end) << "the run did not end";
   EXPECT_EQ((*r.end)["state"], "finished") << r.end->dump();
 
