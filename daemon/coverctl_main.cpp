@@ -286,7 +286,8 @@ int main(int argc, char** argv) {
       std::cout << "coverctl " COVERD_VERSION "\n";
       return kOk;
     }
-    if (args[i] == "--socket" && i + 1 < args.size()) {
+    if (args[i] == "--socket") {
+      if (i + 1 == args.size()) return usage("--socket needs a PATH");
       socket = args[++i];
     } else if (args[i].starts_with("--socket=")) {
       socket = args[i].substr(9);
@@ -300,6 +301,10 @@ int main(int argc, char** argv) {
   std::optional<std::string> name, out;
   for (; i < args.size(); ++i) {
     const std::string& a = args[i];
+    if ((a == "--name" && command == "start") || (a == "--out" && command == "map")) {
+      if (i + 1 == args.size())
+        return usage(a + " needs a value (" + (a == "--name" ? "a run name" : "a PNG path") + ")");
+    }
     if (a == "--json" && (command == "status" || command == "tail" || command == "runs")) {
       as_json = true;
     } else if (a == "--name" && command == "start" && i + 1 < args.size()) {

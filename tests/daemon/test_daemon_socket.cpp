@@ -140,6 +140,13 @@ TEST_F(DaemonSocket, CoverctlExitCodes) {
   EXPECT_EQ(r.code, 2);
   r = run({kCoverctl});
   EXPECT_EQ(r.code, 2);
+  // An option without its value is named as such, not as an unknown option.
+  r = run({kCoverctl, "--socket"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--socket needs a PATH"), std::string::npos) << r.err;
+  r = run({kCoverctl, "--socket", s, "start", "--name"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--name needs a value"), std::string::npos) << r.err;
   r = run({kCoverctl, "--socket", *dir_ / "nothing.sock", "status"});
   EXPECT_EQ(r.code, 3);
   EXPECT_NE(r.err.find("not running"), std::string::npos) << r.err;
