@@ -216,9 +216,12 @@ bool CameraFeed::ensure_source() {
   }
   try {
     source_ = camera::open_source(options_.config.camera);
-    if (auto* file = dynamic_cast<camera::FileSource*>(source_.get()))
+    // A file that opens is there; a camera opens on its own thread, so it is up only once a
+    // frame has come (acquire()).
+    if (auto* file = dynamic_cast<camera::FileSource*>(source_.get())) {
       file_period_s_ = file->fps() > 0 ? 1.0 / file->fps() : 0.04;
-    set_link(true, source_->describe());
+      set_link(true, source_->describe());
+    }
   } catch (const std::exception& e) {
     set_link(false, e.what());
     return false;

@@ -152,7 +152,10 @@ TEST(CameraFaults, AMissingCameraDeviceIsReportedDownAndTheRunGoesOnFromOdometry
   EXPECT_NE(status["result"]["link"]["camera"]["message"].get<std::string>().find("video9"),
             std::string::npos)
       << status.dump();
-  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+  std::string log;
+  EXPECT_EQ(daemon.stop(SIGTERM, &log), 0);
+  // Never up: a camera is up once it delivers a frame, not when its capture thread starts.
+  EXPECT_EQ(log.find("camera up"), std::string::npos) << log;
 }
 
 }  // namespace
