@@ -1,8 +1,11 @@
 #include "camera/map_image.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
@@ -83,7 +86,20 @@ void write_map_png(const CoverageMap& map, const std::string& file) {
   } catch (const cv::Exception& e) {
     throw std::runtime_error("cannot write " + file + ": " + e.err);
   }
-  if (!written) throw std::runtime_error("cannot write " + file);
+  if (written) return;
+  const std::string why = why_unwritable(file);
+  throw std::runtime_error("cannot write " + file + ": " +
+                           (why.empty() ? "not as an image (is its extension .png?)" : why));
+}
+
+std::string why_unwritable(const std::string& file) {
+  std::error_code ec;
+  const bool existed = std::filesystem::exists(file, ec);
+  std::FILE* f = std::fopen(file.c_str(), "ab");
+  if (!f) return std::strerror(errno);
+  std::fclose(f);
+  if (!existed) std::filesystem::remove(file, ec);
+  return {};
 }
 
 }  // namespace coverd::camera

@@ -27,5 +27,8 @@ std::vector<std::uint8_t> map_png(const CoverageMap& map);
 // Writes map_image() to `file` (format from its extension). Throws std::runtime_error naming the
 // file when it cannot be encoded or written.
 void write_map_png(const CoverageMap& map, const std::string& file);
+// Why `file` cannot be written ("No such file or directory", ...), or "" when it can; the file
+// is left as it was (a probe that created it removes it).
+std::string why_unwritable(const std::string& file);
 
 }  // namespace coverd::camera

@@ -52,6 +52,13 @@ int run_measure(int argc, char** argv) {
   po::variables_map vm;
   if (auto code = cli::parse_options("measure", kMeasureUsage, desc, argc, argv, vm)) return *code;
 
+  // An output that cannot be written is found before the whole video is decoded.
+  if (!map_out.empty()) {
+    if (const std::string why = camera::why_unwritable(map_out); !why.empty()) {
+      std::fprintf(stderr, "coverd measure: cannot write %s: %s\n", map_out.c_str(), why.c_str());
+      return cli::kRuntimeFailure;
+    }
+  }
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<camera::CoverageMap> map;
   try {

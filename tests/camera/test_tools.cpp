@@ -240,7 +240,7 @@ TEST(MeasureTool, AnUnwritableMapIsARuntimeFailure) {
   auto r = testing::run({kCoverd, "measure", "--video", run.video, "--reference", run.reference,
                          "--config", run.config, "--map-out", dir / "no/such/dir/map.png"});
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find("map.png"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("map.png: No such file or directory"), std::string::npos) << r.err;
 }
 
 }  // namespace
