@@ -56,10 +56,15 @@ asio::awaitable<std::error_code> drive_straight(Driver& driver, Odometry& odomet
   const Eigen::Vector2d start = odometry.pose().position_m;
   const double sign = distance_m < 0 ? -1.0 : 1.0;
   std::error_code ec;
+  double done = 0.0;
   for (;;) {
     bool stop = false;
     if ((ec = co_await sense(driver, odometry, options, stop))) break;
-    const double remaining = std::abs(distance_m) - (odometry.pose().position_m - start).norm();
+    const double step = (odometry.pose().position_m - start).norm() - done;
+    done += step;
+    // The robot goes on for about one more cycle (the next command's round trip) before a
+    // speed or a stop reaches it: the move counts that cycle's travel as done already.
+    const double remaining = std::abs(distance_m) - done - std::max(step, 0.0);
     if (stop || remaining <= 0.0) break;
     const int units = static_cast<int>(sign) * profile_units(remaining, options);
     if ((ec = co_await driver.set_speed(units, units))) break;
@@ -77,9 +82,13 @@ asio::awaitable<std::error_code> turn_in_place(Driver& driver, Odometry& odometr
   for (;;) {
     bool stop = false;
     if ((ec = co_await sense(driver, odometry, options, stop))) break;
-    turned += std::remainder(odometry.pose().theta_rad - last_theta, 2.0 * std::numbers::pi);
+    const double step =
+        sign * std::remainder(odometry.pose().theta_rad - last_theta, 2.0 * std::numbers::pi);
+    turned += sign * step;
     last_theta = odometry.pose().theta_rad;
-    const double remaining_arc = (std::abs(angle_rad) - sign * turned) * options.wheel_base_m / 2;
+    // As in drive_straight: one more cycle's turn is on its way before a command arrives.
+    const double remaining_arc =
+        (std::abs(angle_rad) - sign * turned - std::max(step, 0.0)) * options.wheel_base_m / 2;
     if (stop || remaining_arc <= 0.0) break;
     const int units = static_cast<int>(sign) * profile_units(remaining_arc, options);
     if ((ec = co_await driver.set_speed(-units, units))) break;

@@ -83,7 +83,7 @@ TEST_P(StraightAndTurn, OdometryFollowsTheTruePose) {
   ASSERT_FALSE(testing::run(rig.io, khepera::drive_straight(*rig.driver, odometry, 0.10, moves)));
   auto truth = rig.emulator.truth();
   const double true_travel = std::hypot(truth.pose.x_m - 0.30, truth.pose.y_m - 0.30);
-  EXPECT_NEAR(true_travel, 0.10, 0.005);
+  EXPECT_NEAR(true_travel, 0.10, 0.002);  // one cycle of travel is allowed for before it stops
   EXPECT_NEAR(odometry.distance_m(), truth.distance_m, 0.01 * truth.distance_m);
   EXPECT_NEAR(odometry.pose().position_m.x(), truth.pose.x_m, 0.001);
   EXPECT_NEAR(odometry.pose().position_m.y(), truth.pose.y_m, 0.001);
@@ -91,7 +91,7 @@ TEST_P(StraightAndTurn, OdometryFollowsTheTruePose) {
   ASSERT_FALSE(testing::run(
       rig.io, khepera::turn_in_place(*rig.driver, odometry, std::numbers::pi / 2, moves)));
   truth = rig.emulator.truth();
-  EXPECT_NEAR(deg(truth.pose.theta_rad), 90.0, 5.0);
+  EXPECT_NEAR(deg(truth.pose.theta_rad), 90.0, 2.0);
   EXPECT_NEAR(deg(odometry.pose().theta_rad), deg(truth.pose.theta_rad), 2.0);
 }
 
