@@ -265,8 +265,13 @@ int run(const config::World& world, const std::string& world_label, fs::path out
   std::printf("  efficiency E %s  (D_a / (D_m x C/100); 1 is a perfect run)\n",
               fmt_num(m["E"], "%.3f").c_str());
   const json map = live.record.is_object() ? live.record["map"] : json();
+  // Stopped by a signal, the demo may end before the record's event: the file tells.
+  std::error_code exists_ec;
+  const std::string map_path = map.is_string()                          ? map.get<std::string>()
+                               : fs::exists(dir / "map.png", exists_ec) ? (dir / "map.png").string()
+                                                                        : "(none)";
   std::printf("coverage map (false colour: blue covered, maroon obstacle, yellow missed):\n  %s\n",
-              map.is_string() ? map.get<std::string>().c_str() : "(none)");
+              map_path.c_str());
   std::printf(
       "run record (summary.json, metrics.jsonl, odometry.jsonl, trace.jsonl, map.png):\n"
       "  %s\n",
