@@ -97,6 +97,15 @@ json Service::http_json() const {
           {"dropped", stats.dropped}};
 }
 
+namespace {
+// Who asked, for the log and a stop's reason: the HTTP page's token holder calls in-process
+// (pid 0), as the daemon's own user.
+std::string requester(const PeerCredentials& peer) {
+  if (peer.pid == 0) return "the dashboard (HTTP, with the token)";
+  return "a client (uid " + std::to_string(peer.uid) + ", pid " + std::to_string(peer.pid) + ")";
+}
+}  // namespace
+
 void Service::method_start(const PeerCredentials& peer, const rpc::Request& request,
                            const Responder& respond) {
   if (!may_control(peer, ::geteuid(), control_group_)) return respond.error(not_allowed(peer));
@@ -109,7 +118,7 @@ void Service::method_start(const PeerCredentials& peer, const rpc::Request& requ
   }
   std::string id;
   if (auto error = start_run(name, id)) return respond.error(*error);
-  spdlog::info("run {} requested by uid {} (pid {})", id, peer.uid, peer.pid);
+  spdlog::info("run {} requested by {}", id, requester(peer));
   respond.result({{"run", id}});
 }
 
@@ -161,7 +170,7 @@ void Service::method_stop(const PeerCredentials& peer, const Responder& respond)
   if (!may_control(peer, ::geteuid(), control_group_)) return respond.error(not_allowed(peer));
   if (!run_) return respond.error(rpc::make_error(rpc::Code::no_run, "no run is active"));
   run_->stop_waiters.push_back(respond);
-  const std::string reason = "stopped by a client (uid " + std::to_string(peer.uid) + ")";
+  const std::string reason = "stopped by " + requester(peer);
   if (loop_->active()) {
     loop_->request_stop(RunEndKind::stopped, reason);
   } else {

@@ -307,6 +307,10 @@ TEST_F(Http, StartAndStopNeedTheToken) {
   const HttpReply stopped = post("/api/stop", {kBearer});
   ASSERT_EQ(stopped.status, 200) << stopped.body;
   EXPECT_EQ(json::parse(stopped.body)["state"], "stopped");
+  // The record says the page stopped it, not "a client" with the daemon's own uid.
+  EXPECT_EQ(json::parse(stopped.body).value("reason", ""),
+            "stopped by the dashboard (HTTP, with the token)")
+      << stopped.body;
   EXPECT_EQ(post("/api/stop", {kBearer}).status, 409);
   EXPECT_EQ(post("/api/start", {kBearer}, "[1]").status, 400);
   EXPECT_EQ(post("/api/start", {kBearer}, "{\"name\": 5}").status, 400);
