@@ -267,11 +267,26 @@ asio::awaitable<std::error_code> Driver::transact(std::string_view command, cons
   for (int i = 0; i <= options_.retries; ++i) {
     if (i > 0) ++stats_.retries;
     if (out_of_sync_) {
-      // A late reply may still come: get back in step first. A probe that goes unanswered
-      // leaves the link out of step, but the command is written all the same: the wire from
-      // the robot may be down while the one to it works, and a stop must get through.
+      // A late reply may still come: get back in step first; a probe that goes unanswered
+      // spends this try. A stop is written all the same, with no reply waited for: the wire
+      // from the robot may be down while the one to it works, and a reply read now could be a
+      // late one of the same letter. (Other commands are not: a speed the caller is told failed
+      // should not have reached the robot.)
       ec = co_await resync();
       if (!link_) co_return ec;
+      if (ec) {
+        if (command.starts_with("D,0,0")) {
+          std::error_code write_ec;
+          ++stats_.attempts;
+          stats_.bytes_sent += command.size();
+          co_await link_->write_all(command, write_ec);
+          if (write_ec) {
+            link_failed(write_ec, "write to " + opener_->describe() + " failed");
+            co_return make_error_code(LinkError::down);
+          }
+        }
+        continue;
+      }
     } else if (i > 0) {
       // The last reply was there but unusable: throw away whatever follows it before asking
       // again.
