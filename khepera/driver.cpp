@@ -169,17 +169,21 @@ asio::awaitable<std::error_code> Driver::drain(std::chrono::milliseconds quiet,
   co_return std::error_code{};
 }
 
+asio::awaitable<std::error_code> Driver::write_line(std::string_view bytes) {
+  stats_.bytes_sent += bytes.size();
+  std::error_code ec;
+  co_await link_->write_all(bytes, ec);
+  if (!ec) co_return ec;
+  link_failed(ec, "write to " + opener_->describe() + " failed");
+  co_return make_error_code(LinkError::down);
+}
+
 asio::awaitable<std::error_code> Driver::attempt(std::string_view command, const ReplyShape& shape,
                                                  std::span<std::int32_t> out,
                                                  std::string* raw_reply) {
-  std::error_code ec;
   ++stats_.attempts;
-  stats_.bytes_sent += command.size();
-  co_await link_->write_all(command, ec);
-  if (ec) {
-    link_failed(ec, "write to " + opener_->describe() + " failed");
-    co_return make_error_code(LinkError::down);
-  }
+  std::error_code ec = co_await write_line(command);
+  if (ec) co_return ec;
   const std::size_t longest_reply = 4 + shape.count * 12;
   const auto deadline =
       Clock::now() + options_.timeout + reply_allowance(command.size() + longest_reply);
@@ -231,13 +235,8 @@ asio::awaitable<std::error_code> Driver::attempt(std::string_view command, const
 asio::awaitable<std::error_code> Driver::resync() {
   static const std::string probe = encode_command('B');
   ++stats_.syncs;
-  stats_.bytes_sent += probe.size();
-  std::error_code ec;
-  co_await link_->write_all(probe, ec);
-  if (ec) {
-    link_failed(ec, "write to " + opener_->describe() + " failed");
-    co_return make_error_code(LinkError::down);
-  }
+  std::error_code ec = co_await write_line(probe);
+  if (ec) co_return ec;
   const auto deadline = Clock::now() + options_.timeout + reply_allowance(probe.size() + 16);
   for (;;) {
     LineFramer::Line line;
@@ -276,14 +275,8 @@ asio::awaitable<std::error_code> Driver::transact(std::string_view command, cons
       if (!link_) co_return ec;
       if (ec) {
         if (command.starts_with("D,0,0")) {
-          std::error_code write_ec;
           ++stats_.attempts;
-          stats_.bytes_sent += command.size();
-          co_await link_->write_all(command, write_ec);
-          if (write_ec) {
-            link_failed(write_ec, "write to " + opener_->describe() + " failed");
-            co_return make_error_code(LinkError::down);
-          }
+          if (auto write_ec = co_await write_line(command)) co_return write_ec;
         }
         continue;
       }

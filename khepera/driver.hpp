@@ -119,6 +119,8 @@ class Driver {
   asio::awaitable<std::error_code> drain(std::chrono::milliseconds quiet,
                                          std::chrono::milliseconds max);
   asio::awaitable<std::error_code> resync();
+  // Writes one command line; a failed write takes the link down (LinkError::down).
+  asio::awaitable<std::error_code> write_line(std::string_view bytes);
   asio::awaitable<std::error_code> read_counts(std::array<std::int32_t, 2>& counts);
   template <std::size_t N>
   asio::awaitable<Result<std::array<int, N>>> read_values(const ReplyShape& shape);
