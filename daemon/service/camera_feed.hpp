@@ -11,9 +11,9 @@
 // behind the robot (behind()), so they are never sparser than that, however loaded the
 // machine; a run on a clock of its own does not wait.
 //
-// Reference frame (eq. 2), by priority: camera.reference (a file, read at construction), the
-// last one captured with capture_reference(), a fresh frame at the run's start; for "sim" the
-// renderer's empty tray replaces the last two.
+// Reference frame (eq. 2), the newest first: the last one captured with capture_reference()
+// (in colour, read_colour()), camera.reference (a file, read at construction), for "sim" the
+// renderer's empty tray, and otherwise a fresh frame at the run's start.
 //
 // Threading: the io thread hands commands to the camera thread through a small queue (a mutex
 // held only to push or to swap the queue, never while a frame is read or mapped); the camera

@@ -10,8 +10,13 @@
 #include <fstream>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+#include <optional>
 #include <thread>
+#include <vector>
 
+#include "camera/renderer.hpp"
+#include "config/builtin_world.hpp"
 #include "config/error.hpp"
 #include "config/world.hpp"
 #include "daemon/service/camera_feed.hpp"
@@ -135,6 +140,47 @@ TEST(CameraFeed, ARealCamerasReferenceHasTheCamerasFrameSize) {
     EXPECT_NE(what.find("small.png is 320 x 240"), std::string::npos) << what;
     EXPECT_NE(what.find("640 x 480"), std::string::npos) << what;
   }
+  fs::remove_all(dir);
+}
+
+// The `reference` request takes a frame as the new reference: it is the one the next run maps
+// with, even where camera.reference names a file (it used to be taken, answered "captured", and
+// left unused). Here the file is all black, so only the captured frame shows the red blocks.
+TEST(CameraFeed, AReferenceCapturedOnRequestWinsOverTheConfiguredFile) {
+  const fs::path dir = fs::temp_directory_path() / ("coverd-cap-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  camera::RenderSettings rs;
+  rs.corners = camera::default_corners();
+  camera::Renderer renderer(config::paper_tray(), rs);
+  const std::string video = (dir / "run.avi").string();
+  {
+    cv::VideoWriter w(video, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25,
+                      {rs.frame_w, rs.frame_h});
+    for (int i = 0; i < 50; ++i) w.write(renderer.frame(0.05 + 0.002 * i, 0.05));
+  }
+  const std::string black = (dir / "black.png").string();
+  cv::imwrite(black, cv::Mat(rs.frame_h, rs.frame_w, CV_8UC3, cv::Scalar::all(0)));
+
+  asio::io_context io(1);
+  CameraFeedOptions o;
+  o.config.camera.source = "file:" + video;
+  o.config.camera.reference = black;
+  std::array<std::array<double, 2>, 4> corners{};
+  for (int k = 0; k < 4; ++k) corners[k] = {rs.corners[k].x(), rs.corners[k].y()};
+  o.config.camera.corners = corners;
+  o.world = config::paper_tray();
+  CameraFeed feed(io.get_executor(), o);
+  std::vector<CoverageAreas> areas;
+  feed.start({[&](const CoverageAreas& a) { areas.push_back(a); }, nullptr});
+  std::optional<std::error_code> captured, begun;
+  feed.capture_reference([&](std::error_code ec, const std::string&) { captured = ec; });
+  ASSERT_TRUE(run_until(io, [&] { return captured.has_value(); }));
+  EXPECT_FALSE(*captured);
+  feed.begin_run([&](std::error_code ec, const std::string&) { begun = ec; });
+  ASSERT_TRUE(run_until(io, [&] { return begun.has_value() && !areas.empty(); }));
+  EXPECT_FALSE(*begun);
+  EXPECT_GT(areas.back().obstacle_px, 0.0) << "the run mapped with the black file";
+  feed.stop();
   fs::remove_all(dir);
 }
 
