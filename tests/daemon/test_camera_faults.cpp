@@ -143,9 +143,12 @@ TEST(CameraFaults, AMissingCameraDeviceIsReportedDownAndTheRunGoesOnFromOdometry
   RpcClient client(daemon.socket);
   wait_serial_up(client);
   json status;
-  for (int i = 0; i < 60; ++i) {  // the capture thread's first open fails within read_timeout_ms
+  // Down from the start (no frame has come), and then with the reason once the capture thread's
+  // first open has failed, within read_timeout_ms.
+  for (int i = 0; i < 60; ++i) {
     status = client.call("status");
-    if (status["result"]["link"]["camera"]["state"] == "down") break;
+    const json& camera = status["result"]["link"]["camera"];
+    if (camera["state"] == "down" && !camera["message"].get<std::string>().empty()) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   EXPECT_EQ(status["result"]["link"]["camera"]["state"], "down") << status.dump();
