@@ -283,9 +283,12 @@ void Service::on_cycle(const CycleSample& s) {
           {"D_a", s.d_a_m}},
          "odometry.jsonl");
   if (auto* emu = device_->emulator()) {
+    // t_s is the run's time, as in odometry.jsonl, so the two files line up line by line; the
+    // emulator's own clock, which runs on from the daemon's start, is emulator_s.
     const auto truth = emu->truth();
     record(*run_, run_->files.trace,
-           {{"t_s", truth.time_s},
+           {{"t_s", s.t_s},
+            {"emulator_s", truth.time_s},
             {"x_m", truth.pose.x_m},
             {"y_m", truth.pose.y_m},
             {"theta_deg", degrees(truth.pose.theta_rad)},

@@ -190,6 +190,10 @@ TEST(DaemonRun, EveryReplayRunStartsWhereTheWorldPutsTheRobot) {
   const auto [x2, y2] = at(traces[1].front());
   EXPECT_NEAR(x2, x0, 0.002);
   EXPECT_NEAR(y2, y0, 0.002);
+  // Each trace counts the run's time, as odometry.jsonl does; the emulator's clock runs on.
+  EXPECT_LT(traces[1].front()["t_s"].get<double>(), 1.0);
+  EXPECT_GT(traces[1].front()["emulator_s"].get<double>(),
+            traces[0].back()["emulator_s"].get<double>());
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 
