@@ -50,6 +50,16 @@ int main(int argc, char** argv) {
     std::cerr << "render-test-video: " << e.what() << '\n';
     return 2;
   }
+  // A misspelt choice would otherwise fall back to the default without a word.
+  if (codec != "FFV1" && codec != "MJPG") {
+    std::cerr << "render-test-video: --codec must be FFV1 or MJPG, not '" << codec << "'\n";
+    return 2;
+  }
+  if (view_name != "oblique" && view_name != "above" && view_name != "corner") {
+    std::cerr << "render-test-video: --view must be oblique, above or corner, not '" << view_name
+              << "'\n";
+    return 2;
+  }
   try {
     const config::World world =
         world_file.empty() ? config::paper_tray() : config::load_world(world_file);

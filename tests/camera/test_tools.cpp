@@ -234,6 +234,18 @@ TEST(MeasureTool, ADamagedRecordingIsBadInput) {
       << c.err;
 }
 
+// The test videos' maker: a misspelt codec or view is an error, not the default in silence.
+TEST(RenderTestVideo, RefusesAnUnknownCodecOrView) {
+  TempDir dir;
+  auto codec = testing::run({kRender, "--out", dir / "a", "--codec", "XYZ"});
+  EXPECT_EQ(codec.code, 2);
+  EXPECT_NE(codec.err.find("--codec"), std::string::npos) << codec.err;
+  auto view = testing::run({kRender, "--out", dir / "b", "--view", "sideways"});
+  EXPECT_EQ(view.code, 2);
+  EXPECT_NE(view.err.find("--view"), std::string::npos) << view.err;
+  EXPECT_FALSE(fs::exists(dir / "a"));
+}
+
 TEST(MeasureTool, AnUnwritableMapIsARuntimeFailure) {
   TempDir dir;
   const SmallRun run = small_run(dir, 3);
