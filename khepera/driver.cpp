@@ -260,7 +260,7 @@ asio::awaitable<std::error_code> Driver::resync() {
 
 asio::awaitable<std::error_code> Driver::transact(std::string_view command, const ReplyShape& shape,
                                                   std::span<std::int32_t> out,
-                                                  std::string* raw_reply) {
+                                                  std::string* raw_reply, Delivery delivery) {
   if (auto ec = co_await ensure_up()) co_return ec;
   std::error_code ec;
   for (int i = 0; i <= options_.retries; ++i) {
@@ -274,7 +274,7 @@ asio::awaitable<std::error_code> Driver::transact(std::string_view command, cons
       ec = co_await resync();
       if (!link_) co_return ec;
       if (ec) {
-        if (command.starts_with("D,0,0")) {
+        if (delivery == Delivery::must_reach) {
           ++stats_.attempts;
           if (auto write_ec = co_await write_line(command)) co_return write_ec;
         }
@@ -309,7 +309,9 @@ asio::awaitable<std::error_code> Driver::transact(std::string_view command, cons
 asio::awaitable<std::error_code> Driver::set_speed(int left, int right) {
   BusyGuard guard(busy_);
   const std::array<std::int32_t, 2> args{std::clamp(left, -127, 127), std::clamp(right, -127, 127)};
-  co_return co_await transact(encode_command('D', args), reply::ack('D'), {});
+  const bool stop = args[0] == 0 && args[1] == 0;
+  co_return co_await transact(encode_command('D', args), reply::ack('D'), {}, nullptr,
+                              stop ? Delivery::must_reach : Delivery::answered);
 }
 
 asio::awaitable<std::error_code> Driver::set_counters(std::int32_t left, std::int32_t right) {

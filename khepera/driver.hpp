@@ -107,9 +107,14 @@ class Driver {
  private:
   asio::awaitable<std::error_code> ensure_up();
   asio::awaitable<std::error_code> open_link();
+  // How hard a command is pushed through a link that is out of step: `answered` commands
+  // count only when their reply is read; a `must_reach` one (the stop) is also written when
+  // the probe that should bring the link back in step goes unanswered.
+  enum class Delivery { answered, must_reach };
   asio::awaitable<std::error_code> transact(std::string_view command, const ReplyShape& shape,
                                             std::span<std::int32_t> out,
-                                            std::string* raw_reply = nullptr);
+                                            std::string* raw_reply = nullptr,
+                                            Delivery delivery = Delivery::answered);
   asio::awaitable<std::error_code> attempt(std::string_view command, const ReplyShape& shape,
                                            std::span<std::int32_t> out, std::string* raw_reply);
   asio::awaitable<std::error_code> read_chunk(std::chrono::steady_clock::time_point deadline,
