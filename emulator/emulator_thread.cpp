@@ -9,6 +9,14 @@
 #include "emulator/trace.hpp"
 
 namespace coverd::emu {
+namespace {
+
+EmulatorTruth truth_of(const SimRobot& robot) {
+  return {robot.pose(),       robot.time_s(),   robot.counters(),
+          robot.in_contact(), robot.contacts(), robot.distance_m()};
+}
+
+}  // namespace
 
 struct EmulatorThread::State {
   explicit State(const EmulatorSetup& setup)
@@ -43,8 +51,7 @@ std::error_code EmulatorThread::start(std::string& detail) {
     if (state_->trace) state_->trace->write(robot);
     if (observer) observer(robot);
     std::lock_guard lock(mutex_);
-    truth_ = {robot.pose(),       robot.time_s(),   robot.counters(),
-              robot.in_contact(), robot.contacts(), robot.distance_m()};
+    truth_ = truth_of(robot);
     faults_ = state_->server.fault_counts();
   };
   s.server.on_command = [this](std::string_view line) {
@@ -89,8 +96,7 @@ void EmulatorThread::place(const TruePose& pose) {
     SimRobot& robot = state_->robot;
     robot.place(pose);
     std::lock_guard lock(mutex_);
-    truth_.pose = robot.pose();
-    truth_.in_contact = robot.in_contact();
+    truth_ = truth_of(robot);
   });
 }
 
