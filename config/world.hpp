@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <nlohmann/json_fwd.hpp>
+#include <numbers>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -20,6 +21,7 @@ struct WorldPose {
   double x_m = 0.0;
   double y_m = 0.0;
   double theta_deg = 0.0;  // counter-clockwise from +x towards +y
+  double theta_rad() const { return theta_deg * std::numbers::pi / 180.0; }
 };
 
 struct World {

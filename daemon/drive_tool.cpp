@@ -56,8 +56,7 @@ asio::awaitable<int> drive(khepera::Driver& driver, RobotDevice& device, const D
 
   config::RobotParams robot;
   const auto& start = o.device.world.start;
-  khepera::Odometry odometry(robot,
-                             {{start.x_m, start.y_m}, start.theta_deg * std::numbers::pi / 180});
+  khepera::Odometry odometry(robot, {{start.x_m, start.y_m}, start.theta_rad()});
   khepera::MoveOptions moves;
   moves.speed_units = o.speed;
   moves.wheel_base_m = robot.wheel_base_m;

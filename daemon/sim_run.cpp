@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 
 #include "emulator/truth.hpp"
 #include "khepera/odometry.hpp"
@@ -34,8 +33,7 @@ SimSummary run_simulation(const SimOptions& o) {
   const auto wall0 = std::chrono::steady_clock::now();
   emu::SimRobot robot(o.world, o.robot, o.model, o.seed);
   const auto& start = o.world.start;
-  khepera::Odometry odometry(o.robot,
-                             {{start.x_m, start.y_m}, start.theta_deg * std::numbers::pi / 180.0});
+  khepera::Odometry odometry(o.robot, {{start.x_m, start.y_m}, start.theta_rad()});
   planner::Planner planner(planner_params(o.robot));
   emu::TruthMap truth(o.world, o.robot.radius_m());
   truth.add_pose(robot.pose().x_m, robot.pose().y_m);

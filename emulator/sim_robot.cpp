@@ -46,7 +46,7 @@ SimRobot::SimRobot(const config::World& world, const config::RobotParams& robot,
       ir_(geometry_, robot_, params.ir_range_m, params.ir_half_angle_deg, params.ir_rays),
       motion_rng_(seed),
       sensor_rng_(splitmix64(seed)),
-      pose_{world.start.x_m, world.start.y_m, world.start.theta_deg * std::numbers::pi / 180.0} {
+      pose_{world.start.x_m, world.start.y_m, world.start.theta_rad()} {
   if (!(params_.max_step_s > 0.0)) params_.max_step_s = 0.001;
   accel_units_s_ = params_.accel_m_s2 / robot_.speed_unit_m_s();
   std::normal_distribution<double> unit(0.0, 1.0);

@@ -2,7 +2,6 @@
 
 #include <boost/asio/post.hpp>
 #include <cstdio>
-#include <numbers>
 
 namespace coverd::daemon {
 namespace {
@@ -10,7 +9,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 khepera::OdometryPose pose_of(const config::WorldPose& p) {
-  return {{p.x_m, p.y_m}, p.theta_deg * std::numbers::pi / 180.0};
+  return {{p.x_m, p.y_m}, p.theta_rad()};
 }
 
 Clock::duration wall_period(const RunLoopOptions& o) {

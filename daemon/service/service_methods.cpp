@@ -149,7 +149,7 @@ std::optional<rpc::Error> Service::start_run(const std::string& name, std::strin
   // odometry starts at the world's start pose.
   if (auto* emu = device_->emulator()) {
     const auto& start = options_.world.start;
-    emu->place({start.x_m, start.y_m, start.theta_deg * std::numbers::pi / 180.0});
+    emu->place({start.x_m, start.y_m, start.theta_rad()});
   }
   feed_->begin_run([this, id](std::error_code ec, const std::string& message) {
     if (!run_ || run_->id != id) return;

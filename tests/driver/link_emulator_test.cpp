@@ -58,8 +58,7 @@ struct Rig {
 
   khepera::Odometry odometry() const {
     const auto& s = setup.world.start;
-    return khepera::Odometry(config::RobotParams{},
-                             {{s.x_m, s.y_m}, s.theta_deg * std::numbers::pi / 180.0});
+    return khepera::Odometry(config::RobotParams{}, {{s.x_m, s.y_m}, s.theta_rad()});
   }
 
   emu::EmulatorSetup setup;
