@@ -76,7 +76,7 @@ asio::awaitable<std::error_code> drive_straight(Driver& driver, Odometry& odomet
 asio::awaitable<std::error_code> turn_in_place(Driver& driver, Odometry& odometry, double angle_rad,
                                                const MoveOptions& options) {
   const double sign = angle_rad < 0 ? -1.0 : 1.0;
-  double turned = 0.0;
+  double turned = 0.0;  // towards angle_rad
   double last_theta = odometry.pose().theta_rad;
   std::error_code ec;
   for (;;) {
@@ -84,11 +84,11 @@ asio::awaitable<std::error_code> turn_in_place(Driver& driver, Odometry& odometr
     if ((ec = co_await sense(driver, odometry, options, stop))) break;
     const double step =
         sign * std::remainder(odometry.pose().theta_rad - last_theta, 2.0 * std::numbers::pi);
-    turned += sign * step;
+    turned += step;
     last_theta = odometry.pose().theta_rad;
     // As in drive_straight: one more cycle's turn is on its way before a command arrives.
     const double remaining_arc =
-        (std::abs(angle_rad) - sign * turned - std::max(step, 0.0)) * options.wheel_base_m / 2;
+        (std::abs(angle_rad) - turned - std::max(step, 0.0)) * options.wheel_base_m / 2;
     if (stop || remaining_arc <= 0.0) break;
     const int units = static_cast<int>(sign) * profile_units(remaining_arc, options);
     if ((ec = co_await driver.set_speed(-units, units))) break;
