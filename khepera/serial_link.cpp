@@ -6,12 +6,16 @@
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <termios.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <vector>
 
 #include "khepera/asio_stream.hpp"
 
@@ -167,26 +171,66 @@ std::string SerialLink::describe() const {
   return path_ + " (" + std::to_string(baud_) + " 8N2)";
 }
 
+namespace {
+
+std::string process_name(const std::string& pid) {
+  std::ifstream comm("/proc/" + pid + "/comm");
+  std::string command;
+  std::getline(comm, command);
+  return "pid " + pid + " (" + command + ")";
+}
+
+// The processes with a flock on the file `st` describes, from /proc/locks, whose lines read
+// "1: FLOCK  ADVISORY  WRITE 2166 00:1a:3 0 EOF" (the device's major and minor in hex).
+std::vector<std::string> flock_holders(const struct stat& st) {
+  std::vector<std::string> pids;
+  std::ifstream locks("/proc/locks");
+  std::string line;
+  while (std::getline(locks, line)) {
+    std::istringstream in(line);
+    std::string index, kind, mode, access, pid, where;
+    if (!(in >> index >> kind)) continue;
+    if (kind == "->") continue;  // a process waiting for the lock, not holding it
+    if (!(in >> mode >> access >> pid >> where) || kind != "FLOCK") continue;
+    unsigned major = 0, minor = 0;
+    unsigned long inode = 0;
+    if (std::sscanf(where.c_str(), "%x:%x:%lu", &major, &minor, &inode) != 3) continue;
+    if (major == ::major(st.st_dev) && minor == ::minor(st.st_dev) && inode == st.st_ino &&
+        pid.find_first_not_of("0123456789") == std::string::npos)
+      pids.push_back(pid);
+  }
+  return pids;
+}
+
+}  // namespace
+
 std::string describe_holders(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
   const fs::path target = fs::canonical(path, ec);
   if (ec) return "";
+  const std::string self = std::to_string(::getpid());
   std::string found;
-  const pid_t self = ::getpid();
+  const auto add = [&found](const std::string& pid) {
+    if (!found.empty()) found += ", ";
+    found += process_name(pid);
+  };
+  // The lock's holder, when there is one: others may hold the device open without it (an
+  // emulator keeps its pty's slave open), and naming them would point at the wrong process.
+  if (struct stat st{}; ::stat(target.c_str(), &st) == 0) {
+    for (const auto& pid : flock_holders(st))
+      if (pid != self) add(pid);
+    if (!found.empty()) return found;
+  }
   for (const auto& proc : fs::directory_iterator("/proc", ec)) {
     const std::string name = proc.path().filename();
     if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
-    if (std::stoi(name) == self) continue;
+    if (name == self) continue;
     std::error_code fd_ec;
     for (const auto& fd : fs::directory_iterator(proc.path() / "fd", fd_ec)) {
       std::error_code link_ec;
       if (fs::read_symlink(fd.path(), link_ec) != target) continue;
-      std::ifstream comm(proc.path() / "comm");
-      std::string command;
-      std::getline(comm, command);
-      if (!found.empty()) found += ", ";
-      found += "pid " + name + " (" + command + ")";
+      add(name);
       break;
     }
   }

@@ -54,8 +54,9 @@ class SerialOpener final : public LinkOpener {
   int baud_;
 };
 
-// Who holds `path` open, as "pid 812 (minicom)", or "" when no other process is found.
-// Scans /proc/<pid>/fd; needs permission to read other users' fd tables to see them.
+// Who holds `path`, as "pid 812 (minicom)", or "" when no other process is found: the holder
+// of a flock on it (/proc/locks), else every process with it open (/proc/<pid>/fd, which needs
+// permission to read other users' fd tables).
 std::string describe_holders(const std::string& path);
 
 // An in-memory link for unit tests: one end of a socketpair. The other end is returned as a

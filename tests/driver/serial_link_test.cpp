@@ -5,7 +5,9 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
 #include <sys/ioctl.h>
+#include <sys/wait.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -75,6 +77,51 @@ TEST(SerialLink, ASecondOpenOfAHeldPortIsRefusedNamingTheHolder) {
   first.reset();
   auto third = SerialLink::open(io.get_executor(), pty.slave_path(), 38400, ec, detail);
   EXPECT_TRUE(third) << detail;
+}
+
+// A child that opens `path`, takes its flock when `lock`, says so on `ready` and waits until
+// the write end of the `hold` pipe is closed. Returns its pid.
+pid_t hold_in_child(const std::string& path, bool lock, int ready, const int (&hold)[2]) {
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  ::close(hold[1]);
+  const int fd = ::open(path.c_str(), O_RDWR | O_NOCTTY);
+  const char ok = fd >= 0 && (!lock || ::flock(fd, LOCK_EX | LOCK_NB) == 0) ? 'y' : 'n';
+  if (::write(ready, &ok, 1) != 1) ::_exit(1);
+  char byte;
+  while (::read(hold[0], &byte, 1) > 0) {
+  }
+  ::_exit(0);
+}
+
+// The emulator keeps its pty's slave open: the refusal names the process with the lock, not it.
+TEST(SerialLink, AHeldPortNamesTheProcessWithTheLockNotOthersThatHaveItOpen) {
+  std::error_code ec;
+  std::string detail;
+  auto pty = emu::PtyPair::open("", ec, detail);
+  ASSERT_FALSE(ec) << detail;
+  int ready[2], hold[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  ASSERT_EQ(::pipe(hold), 0);
+  const pid_t opener = hold_in_child(pty.slave_path(), false, ready[1], hold);
+  const pid_t locker = hold_in_child(pty.slave_path(), true, ready[1], hold);
+  ::close(hold[0]);
+  char a = 0, b = 0;
+  ASSERT_EQ(::read(ready[0], &a, 1), 1);
+  ASSERT_EQ(::read(ready[0], &b, 1), 1);
+  EXPECT_EQ(std::string() + a + b, "yy");
+  boost::asio::io_context io;
+  auto link = SerialLink::open(io.get_executor(), pty.slave_path(), 38400, ec, detail);
+  ::close(hold[1]);  // the children end
+  ::waitpid(opener, nullptr, 0);
+  ::waitpid(locker, nullptr, 0);
+  ::close(ready[0]);
+  ::close(ready[1]);
+  EXPECT_FALSE(link);
+  EXPECT_EQ(ec, LinkError::in_use) << ec.message();
+  EXPECT_NE(detail.find("in use by pid " + std::to_string(locker) + " ("), std::string::npos)
+      << detail;
+  EXPECT_EQ(detail.find("pid " + std::to_string(opener)), std::string::npos) << detail;
 }
 
 // A wrong serial.device (someone's terminal) must not be left in raw 8N2 once the link lets go.
