@@ -31,18 +31,30 @@ int main(int argc, char** argv) {
   double step_mm = 4, spacing_mm = 50;
   int max_strips = 1000;
   po::options_description desc("Options");
-  desc.add_options()("help", "this help")("out", po::value(&out_dir)->required(), "directory")(
+  desc.add_options()("help", "print this help and exit")(
+      "out", po::value(&out_dir)->required(), "directory to write into (made if missing)")(
       "world", po::value(&world_file), "world file (default: the paper's tray)")(
-      "view", po::value(&view_name), "oblique, above or corner")("seed", po::value(&seed), "")(
-      "step-mm", po::value(&step_mm), "robot travel a frame")("spacing-mm", po::value(&spacing_mm),
-                                                              "strip spacing")(
-      "skip", po::value(&skip), "strips to leave out, comma separated")(
-      "max-strips", po::value(&max_strips), "")("codec", po::value(&codec), "FFV1 or MJPG");
+      "view", po::value(&view_name)->default_value(view_name),
+      "camera view: oblique, above or corner")("seed", po::value(&seed)->default_value(seed),
+                                               "seed of the rendered noise and flicker")(
+      "step-mm", po::value(&step_mm)->default_value(step_mm), "robot travel between frames")(
+      "spacing-mm", po::value(&spacing_mm)->default_value(spacing_mm), "strip spacing")(
+      "skip", po::value(&skip), "strips to leave out (0-based), comma separated")(
+      "max-strips", po::value(&max_strips)->default_value(max_strips),
+      "the path ends after this many strips")("codec", po::value(&codec)->default_value(codec),
+                                              "FFV1 (lossless .mkv) or MJPG (.avi)");
   po::variables_map vm;
   try {
     po::store(po::parse_command_line(argc, argv, desc), vm);
     if (vm.count("help")) {
-      std::cout << desc << '\n';
+      std::cout
+          << "Usage: render-test-video --out DIR [options]\n\n"
+             "A test helper: renders the camera's video of a robot sweeping strips along x\n"
+             "over a world, and its true coverage. Writes DIR/run.mkv (FFV1) or DIR/run.avi\n"
+             "(MJPG), DIR/reference.png (the empty tray) and DIR/coverd.json (the view's\n"
+             "camera.corners), and prints {frames, C_true, obstacle_share, video, reference,\n"
+             "config} as JSON on stdout.\n\n"
+          << desc << '\n';
       return 0;
     }
     po::notify(vm);
@@ -71,8 +83,15 @@ int main(int argc, char** argv) {
     plan.strip_spacing_m = spacing_mm / 1000;
     plan.max_strips = max_strips;
     std::stringstream list(skip);
-    for (std::string item; std::getline(list, item, ',');)
-      if (!item.empty()) plan.skip.push_back(std::stoi(item));
+    for (std::string item; std::getline(list, item, ',');) {
+      if (item.empty()) continue;
+      if (item.find_first_not_of("0123456789") != std::string::npos || item.size() > 6) {
+        std::cerr << "render-test-video: --skip takes strip numbers, comma separated, not '" << item
+                  << "'\n";
+        return 2;
+      }
+      plan.skip.push_back(std::stoi(item));
+    }
     const double radius = rs.robot_diameter_m / 2;
     const auto path = testing::strip_path(world, radius, plan);
     const testing::Truth truth = testing::true_coverage(world, radius, path, 512);
