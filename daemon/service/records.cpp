@@ -1,6 +1,7 @@
 #include "daemon/service/records.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -125,6 +126,42 @@ std::error_code write_file_atomically(const fs::path& path, const std::string& t
   if (::rename(tmp.c_str(), path.c_str()) != 0) return fail(last_error());
   emu::UniqueFd dir(::open(path.parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
   if (dir) ::fsync(dir.get());
+  return {};
+}
+
+std::error_code RunRecords::lock(std::string& detail) {
+  const fs::path path = dir_ / ".coverd.lock";
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  if (ec) {
+    detail = "cannot make records.dir " + dir_.string() + ": " + ec.message();
+    return ec;
+  }
+  emu::UniqueFd fd(::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644));
+  if (fd.get() < 0) {
+    ec = std::error_code(errno, std::generic_category());
+    detail = "cannot open " + path.string() + ": " + ec.message();
+    return ec;
+  }
+  if (::flock(fd.get(), LOCK_EX | LOCK_NB) != 0) {
+    ec = std::error_code(errno, std::generic_category());
+    if (ec == std::errc::resource_unavailable_try_again) {
+      std::ifstream in(path);
+      std::string pid;
+      std::getline(in, pid);
+      detail = "records.dir " + dir_.string() + " is in use by another coverd daemon" +
+               (pid.empty() ? std::string() : " (pid " + pid + ")");
+    } else {
+      detail = "cannot lock " + path.string() + ": " + ec.message();
+    }
+    return ec;
+  }
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd.get(), 0) != 0 ||
+      ::pwrite(fd.get(), pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+    // The lock holds all the same; only the pid in the message of a second daemon is lost.
+  }
+  lock_ = std::move(fd);
   return {};
 }
 

@@ -63,6 +63,13 @@ class RunRecords {
   explicit RunRecords(std::filesystem::path dir) : dir_(std::move(dir)) {}
 
   const std::filesystem::path& dir() const { return dir_; }
+  // Takes the folder for this daemon: an exclusive flock on DIR/.coverd.lock (which says our
+  // pid), held while this object lives, the folder made if missing. Taken before anything is
+  // marked, so a second daemon on the same folder cannot mark the first one's live run as
+  // interrupted. Fails with errc::resource_unavailable_try_again when another daemon holds
+  // it (`detail` names its pid), or with the error that kept the folder from being made or
+  // locked (then no record can be written there either: each start will say why).
+  std::error_code lock(std::string& detail);
 
   // Marks every record left "running" (or with no summary) as "interrupted"; drops a partial
   // last line from its JSON Lines files and a summary.json.tmp. Returns the run ids it marked.
@@ -83,6 +90,7 @@ class RunRecords {
 
  private:
   std::filesystem::path dir_;
+  emu::UniqueFd lock_;
 };
 
 }  // namespace coverd::daemon

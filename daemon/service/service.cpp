@@ -52,6 +52,11 @@ void Service::start() {
   const config::Config& c = options_.config;
   floor_area_m2_ = emu::TruthMap(options_.world, c.robot.radius_m(), 0.002).summary().floor_area_m2;
 
+  if (std::string why; const auto ec = records_.lock(why)) {
+    // Another daemon on the same folder: marking its live run interrupted would corrupt it.
+    if (ec == std::errc::resource_unavailable_try_again) throw std::runtime_error(why);
+    spdlog::warn("{}", why);
+  }
   for (const auto& id : records_.mark_interrupted())
     spdlog::warn("run {} was cut short by the daemon's end; its record is marked interrupted", id);
 

@@ -262,5 +262,43 @@ TEST(DaemonRun, AKilledRunIsMarkedInterruptedAtTheNextStart) {
   EXPECT_EQ(again.stop(SIGTERM), 0);
 }
 
+// A second daemon started on the same records (by hand, while the service runs) must not take
+// the live run for one a kill cut short: it refuses to start, naming the daemon that has them.
+TEST(DaemonRun, ASecondDaemonOnTheSameRecordsRefusesToStartAndLeavesTheLiveRunAlone) {
+  TempDir dir;
+  DaemonSetup setup;
+  setup.clock = "realtime";
+  setup.speedup = 4.0;
+  const std::string config = write_config(dir, setup);
+  Daemon daemon(config, dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  const json started = client.call("start");
+  ASSERT_EQ(error_code(started), 0) << started.dump();
+  const std::string run = started["result"]["run"];
+  // Another socket, the same records: only the records can stop it.
+  const std::string other = dir / "other.json";
+  {
+    json c = read_json(config);
+    c["control"]["socket"] = dir / "other.sock";
+    std::ofstream(other) << c.dump(2);
+  }
+  for (const std::string& second_config : {config, other}) {
+    Child second = spawn({kCoverd, "daemon", "--config", second_config});
+    std::string err;
+    EXPECT_EQ(second.finish(0, nullptr, &err), 1) << err;
+    EXPECT_NE(err.find("is in use by another coverd daemon (pid " +
+                       std::to_string(daemon.child.pid) + ")"),
+              std::string::npos)
+        << err;
+    EXPECT_EQ(err.find("marked interrupted"), std::string::npos) << err;
+    EXPECT_EQ(read_json(dir / "runs/" + run + "/summary.json")["state"], "running");
+  }
+  EXPECT_EQ(error_code(client.call("stop")), 0);
+  EXPECT_EQ(read_json(dir / "runs/" + run + "/summary.json")["state"], "stopped");
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
 }  // namespace
 }  // namespace coverd::testing
