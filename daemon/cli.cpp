@@ -17,11 +17,17 @@ std::optional<int> parse_options(const std::string& command, const std::string& 
   namespace po = boost::program_options;
   desc.add_options()("help,h", "print this help and exit");
   try {
-    po::store(po::command_line_parser(argc, argv).options(desc).run(), vm);
+    const auto parsed = po::command_line_parser(argc, argv).options(desc).run();
+    po::store(parsed, vm);
     if (vm.count("help")) {
       std::cout << usage << "\n\n" << desc << '\n';
       return kOk;
     }
+    // No subcommand takes arguments besides its options: a stray word (a path whose --out was
+    // forgotten) would otherwise be dropped without a word.
+    if (const auto extra = po::collect_unrecognized(parsed.options, po::include_positional);
+        !extra.empty())
+      return usage_error(command, "unexpected argument '" + extra.front() + "'");
     po::notify(vm);
   } catch (const po::error& e) {
     return usage_error(command, e.what());
