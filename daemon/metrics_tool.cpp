@@ -40,6 +40,14 @@ int run_metrics(int argc, char** argv) {
   po::variables_map vm;
   if (auto code = cli::parse_options("metrics", kMetricsUsage, desc, argc, argv, vm)) return *code;
   const auto bad = [](const std::string& what) { return cli::usage_error("metrics", what); };
+  // Finite first: infinity passes every comparison below and gave "C = nan %".
+  for (const auto& [name, v] : {std::pair<const char*, double>{"--at", at},
+                                {"--ao", ao},
+                                {"--ar", ar},
+                                {"--da", da},
+                                {"--floor-area", floor_m2},
+                                {"--robot-width", width_m}})
+    if (!std::isfinite(v)) return bad(std::string(name) + " must be a finite number");
   if (!(at > 0)) return bad("--at must be > 0");
   if (!(ao >= 0 && ao < at)) return bad("--ao must be >= 0 and less than --at");
   if (!(ar >= 0 && ar <= at - ao)) return bad("--ar must be >= 0 and at most --at minus --ao");

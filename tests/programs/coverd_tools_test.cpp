@@ -34,6 +34,10 @@ TEST(CoverdTools, HelpVersionAndUnknownCommands) {
   EXPECT_EQ(testing::run({kCoverd}).code, 2);
   EXPECT_EQ(testing::run({kCoverd, "drive", "--help"}).code, 0);
   EXPECT_EQ(testing::run({kCoverd, "bench", "nothing"}).code, 2);
+  // A stray word (here a folder whose --out was forgotten) is refused, not dropped.
+  auto stray = testing::run({kCoverd, "sim", "--world", "/nonexistent/w.json", "/tmp/out"});
+  EXPECT_EQ(stray.code, 2);
+  EXPECT_NE(stray.err.find("unexpected argument '/tmp/out'"), std::string::npos) << stray.err;
 }
 
 TEST(CoverdTools, DriveRejectsBadOptionsAndBadWorlds) {
@@ -148,6 +152,11 @@ TEST(CoverdTools, MetricsRefusesImpossibleFigures) {
       {"--at", "100", "--ao", "10", "--ar", "5", "--da", "-1", "--floor-area", "1"},
       {"--at", "100", "--ao", "10", "--ar", "5", "--da", "1", "--floor-area", "0"},
       {"--at", "100", "--ao", "10", "--ar", "5", "--da", "1"},
+      {"--at", "inf", "--ao", "0", "--ar", "1", "--da", "1", "--floor-area", "1"},
+      {"--at", "100", "--ao", "10", "--ar", "5", "--da", "inf", "--floor-area", "1"},
+      {"--at", "100", "--ao", "10", "--ar", "5", "--da", "1", "--floor-area", "1", "--robot-width",
+       "inf"},
+      {"--at", "100", "--ao", "10", "--ar", "5", "--da", "1", "--floor-area", "1", "json"},
   };
   for (const auto& args : bad) {
     std::vector<std::string> argv{kCoverd, "metrics"};
