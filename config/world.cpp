@@ -198,6 +198,34 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
   return world;
 }
 
+void check_start_clearance(const World& world, double radius_m, const std::string& source) {
+  const Eigen::Vector2d p(world.start.x_m, world.start.y_m);
+  // Clearances below the radius by less than this are touching, as rounding leaves it.
+  constexpr double kTouch = 1e-9;
+  std::string what;
+  double clearance =
+      std::min(std::min(p.x(), world.width_m - p.x()), std::min(p.y(), world.height_m - p.y()));
+  if (clearance < radius_m - kTouch) what = "the arena's wall";
+  for (std::size_t i = 0; i < world.obstacles.size(); ++i) {
+    const Polygon& poly = world.obstacles[i];
+    for (std::size_t k = 0, j = poly.size() - 1; k < poly.size(); j = k++) {
+      const Eigen::Vector2d ab = poly[k] - poly[j];
+      const double t = std::clamp((p - poly[j]).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+      const double d = (p - (poly[j] + t * ab)).norm();
+      if (d < radius_m - kTouch && d < clearance) {
+        clearance = d;
+        what = "obstacles[" + std::to_string(i) + "]";
+      }
+    }
+  }
+  if (what.empty()) return;
+  throw InputError(source, "start",
+                   "expected a start where the robot (radius " + format_number(radius_m) +
+                       " m) clears the walls and obstacles; got (" + format_number(p.x()) + ", " +
+                       format_number(p.y()) + "), " +
+                       format_number(std::round(clearance * 1e4) / 1e4) + " m from " + what);
+}
+
 World load_world(const std::filesystem::path& path) {
   return parse_world(detail::read_json_file(path), path.string());
 }

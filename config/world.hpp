@@ -38,6 +38,10 @@ World parse_world(const nlohmann::json& doc, const std::string& source);
 // Read, parse and validate a world file. Throws InputError (unreadable file, bad JSON with its
 // line and column, or a validation failure).
 World load_world(const std::filesystem::path& path);
+// A robot of `radius_m` at the world's start must clear the walls and every obstacle
+// (touching is allowed): a start where its body overlaps one gives no reachable floor and
+// figures that mean nothing. Throws InputError(source, "start") naming what is in the way.
+void check_start_clearance(const World& world, double radius_m, const std::string& source);
 // The world as a world file's JSON (obstacles as polygons): parse_world reads it back.
 nlohmann::json world_json(const World& world);
 

@@ -137,6 +137,7 @@ int run_drive(int argc, char** argv) {
   if (!(o.device.emulator.speedup > 0.0)) return cli::usage_error("drive", "--speedup must be > 0");
   try {
     o.device.world = o.world_path.empty() ? config::paper_tray() : config::load_world(o.world_path);
+    config::check_start_clearance(o.device.world, config::RobotParams{}.radius_m(), o.world_path);
   } catch (const config::InputError& e) {
     std::fprintf(stderr, "coverd drive: %s\n", e.what());
     return cli::kBadInput;

@@ -127,6 +127,7 @@ int run_sim(int argc, char** argv) {
   SimOptions options;
   try {
     options.world = config::load_world(world_path);
+    config::check_start_clearance(options.world, options.robot.radius_m(), world_path);
   } catch (const config::InputError& e) {
     std::fprintf(stderr, "coverd sim: %s\n", e.what());
     return cli::kBadInput;

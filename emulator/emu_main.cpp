@@ -156,6 +156,7 @@ int main(int argc, char** argv) {
   config::World world;
   try {
     world = config::load_world(options.world);
+    config::check_start_clearance(world, config::RobotParams{}.radius_m(), options.world);
   } catch (const config::InputError& e) {
     std::cerr << "khepera-emu: " << e.what() << '\n';
     return 2;

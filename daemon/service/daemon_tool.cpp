@@ -62,6 +62,7 @@ Loaded load(const std::string& path) {
     fs::path world = l.config.world;
     if (world.is_relative()) world = fs::path(path).parent_path() / world;
     l.world = config::load_world(world);
+    config::check_start_clearance(l.world, l.config.robot.radius_m(), world.string());
   }
   return l;
 }

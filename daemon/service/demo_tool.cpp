@@ -309,6 +309,7 @@ int run_demo(int argc, char** argv) {
       world = config::paper_tray();
     } else {
       world = config::load_world(world_path);
+      config::check_start_clearance(world, config::RobotParams{}.radius_m(), world_path);
       label = world_path;
     }
   } catch (const config::InputError& e) {

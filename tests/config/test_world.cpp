@@ -72,6 +72,36 @@ TEST(World, ObstaclesMayTouchEachOtherAndLeaveTheArena) {
   EXPECT_EQ(parse_world(doc, "w.json").obstacles.size(), 4u);
 }
 
+TEST(World, TheRobotMustFitAtTheStart) {
+  const double r = 0.0265;
+  const auto check = [r](double x, double y) {
+    json doc = valid_world();
+    doc["start"] = {{"x_m", x}, {"y_m", y}, {"theta_deg", 0}};
+    check_start_clearance(parse_world(doc, "w.json"), r, "w.json");
+  };
+  EXPECT_NO_THROW(check(0.035, 0.035));
+  EXPECT_NO_THROW(check(r, 0.2));                 // touching the wall
+  EXPECT_NO_THROW(check(0.35, 0.30 + 0.10 + r));  // touching the block's top face
+  const auto message = [&check](double x, double y) {
+    try {
+      check(x, y);
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.key(), "start");
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(0.01, 0.2).find("0.01 m from the arena's wall"), std::string::npos)
+      << message(0.01, 0.2);
+  EXPECT_NE(message(0.74, 0.2).find("the arena's wall"), std::string::npos);
+  // 20 mm below the rect's bottom face, nearer it than the top wall.
+  EXPECT_NE(message(0.35, 0.18).find("0.02 m from obstacles[0]"), std::string::npos)
+      << message(0.35, 0.18);
+  // Beside the triangle's slanted edge.
+  EXPECT_NE(message(0.56, 0.30 - 0.01).find("obstacles[1]"), std::string::npos)
+      << message(0.56, 0.29);
+}
+
 TEST(World, ConcavePolygonIsAccepted) {
   json doc = valid_world();
   doc["obstacles"] =
