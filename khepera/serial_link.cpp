@@ -202,7 +202,25 @@ std::vector<std::string> flock_holders(const struct stat& st) {
   return pids;
 }
 
+// "pid 812 (minicom), pid 813 (coverd)" for the processes other than this one with a flock on
+// `path`.
+std::string flock_holders_of(const std::string& path, const std::string& self) {
+  std::string found;
+  if (struct stat st{}; ::stat(path.c_str(), &st) == 0) {
+    for (const auto& pid : flock_holders(st)) {
+      if (pid == self) continue;
+      if (!found.empty()) found += ", ";
+      found += process_name(pid);
+    }
+  }
+  return found;
+}
+
 }  // namespace
+
+std::string describe_flock_holders(const std::string& path) {
+  return flock_holders_of(path, std::to_string(::getpid()));
+}
 
 std::string describe_holders(const std::string& path) {
   namespace fs = std::filesystem;
@@ -210,18 +228,14 @@ std::string describe_holders(const std::string& path) {
   const fs::path target = fs::canonical(path, ec);
   if (ec) return "";
   const std::string self = std::to_string(::getpid());
-  std::string found;
+  // The lock's holder, when there is one: others may hold the device open without it (an
+  // emulator keeps its pty's slave open), and naming them would point at the wrong process.
+  std::string found = flock_holders_of(target.string(), self);
+  if (!found.empty()) return found;
   const auto add = [&found](const std::string& pid) {
     if (!found.empty()) found += ", ";
     found += process_name(pid);
   };
-  // The lock's holder, when there is one: others may hold the device open without it (an
-  // emulator keeps its pty's slave open), and naming them would point at the wrong process.
-  if (struct stat st{}; ::stat(target.c_str(), &st) == 0) {
-    for (const auto& pid : flock_holders(st))
-      if (pid != self) add(pid);
-    if (!found.empty()) return found;
-  }
   for (const auto& proc : fs::directory_iterator("/proc", ec)) {
     const std::string name = proc.path().filename();
     if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;

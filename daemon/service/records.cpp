@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "daemon/service/json_rpc.hpp"
+#include "khepera/serial_link.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -130,36 +131,25 @@ std::error_code write_file_atomically(const fs::path& path, const std::string& t
 }
 
 std::error_code RunRecords::lock(std::string& detail) {
-  const fs::path path = dir_ / ".coverd.lock";
   std::error_code ec;
   fs::create_directories(dir_, ec);
   if (ec) {
     detail = "cannot make records.dir " + dir_.string() + ": " + ec.message();
     return ec;
   }
-  emu::UniqueFd fd(::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644));
-  if (fd.get() < 0) {
-    ec = std::error_code(errno, std::generic_category());
-    detail = "cannot open " + path.string() + ": " + ec.message();
-    return ec;
-  }
-  if (::flock(fd.get(), LOCK_EX | LOCK_NB) != 0) {
+  // The folder itself is locked: a lock file in it would be one more entry for the scripts
+  // that list the runs.
+  emu::UniqueFd fd(::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  if (fd.get() < 0 || ::flock(fd.get(), LOCK_EX | LOCK_NB) != 0) {
     ec = std::error_code(errno, std::generic_category());
     if (ec == std::errc::resource_unavailable_try_again) {
-      std::ifstream in(path);
-      std::string pid;
-      std::getline(in, pid);
+      const std::string holder = khepera::describe_flock_holders(dir_.string());
       detail = "records.dir " + dir_.string() + " is in use by another coverd daemon" +
-               (pid.empty() ? std::string() : " (pid " + pid + ")");
+               (holder.empty() ? std::string() : " (" + holder + ")");
     } else {
-      detail = "cannot lock " + path.string() + ": " + ec.message();
+      detail = "cannot lock records.dir " + dir_.string() + ": " + ec.message();
     }
     return ec;
-  }
-  const std::string pid = std::to_string(::getpid()) + "\n";
-  if (::ftruncate(fd.get(), 0) != 0 ||
-      ::pwrite(fd.get(), pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
-    // The lock holds all the same; only the pid in the message of a second daemon is lost.
   }
   lock_ = std::move(fd);
   return {};

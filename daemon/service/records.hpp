@@ -63,8 +63,8 @@ class RunRecords {
   explicit RunRecords(std::filesystem::path dir) : dir_(std::move(dir)) {}
 
   const std::filesystem::path& dir() const { return dir_; }
-  // Takes the folder for this daemon: an exclusive flock on DIR/.coverd.lock (which says our
-  // pid), held while this object lives, the folder made if missing. Taken before anything is
+  // Takes the folder for this daemon: an exclusive flock on it, held while this object lives,
+  // the folder made if missing. Taken before anything is
   // marked, so a second daemon on the same folder cannot mark the first one's live run as
   // interrupted. Fails with errc::resource_unavailable_try_again when another daemon holds
   // it (`detail` names its pid), or with the error that kept the folder from being made or

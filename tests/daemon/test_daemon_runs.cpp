@@ -289,7 +289,7 @@ TEST(DaemonRun, ASecondDaemonOnTheSameRecordsRefusesToStartAndLeavesTheLiveRunAl
     std::string err;
     EXPECT_EQ(second.finish(0, nullptr, &err), 1) << err;
     EXPECT_NE(err.find("is in use by another coverd daemon (pid " +
-                       std::to_string(daemon.child.pid) + ")"),
+                       std::to_string(daemon.child.pid) + " (coverd))"),
               std::string::npos)
         << err;
     EXPECT_EQ(err.find("marked interrupted"), std::string::npos) << err;
