@@ -126,10 +126,15 @@ std::optional<rpc::Error> Service::start_run(const std::string& name, std::strin
   if (shutting_down_)
     return rpc::make_error(rpc::Code::device_unavailable, "stopping", "the daemon is stopping");
   if (run_) return rpc::make_error(rpc::Code::run_active, "run " + run_->id + " is already active");
-  if (driver_->state() != khepera::LinkState::up)
-    return rpc::make_error(rpc::Code::device_unavailable, "the robot is not connected (" +
-                                                              options_.config.serial.device +
-                                                              "): " + driver_->last_error());
+  if (driver_->state() != khepera::LinkState::up) {
+    // Right after the start the first connection may not have been tried yet: no error then.
+    const std::string why = driver_->last_error().empty()
+                                ? "the link is still connecting; try again in a moment"
+                                : driver_->last_error();
+    return rpc::make_error(
+        rpc::Code::device_unavailable,
+        "the robot is not connected (" + options_.config.serial.device + "): " + why);
+  }
   ActiveRun run;
   run.name = name;
   run.started_at = utc_timestamp();
