@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
@@ -80,16 +81,39 @@ std::vector<std::uint8_t> map_png(const CoverageMap& map) {
 }
 
 void write_map_png(const CoverageMap& map, const std::string& file) {
-  bool written = false;
+  // Whole or not at all: encoded first, written beside the file, then renamed over it, so that
+  // a reader (or a kill) never meets part of an image.
+  const std::string ext = std::filesystem::path(file).extension().string();
+  std::vector<std::uint8_t> bytes;
+  bool encoded = false;
   try {
-    written = cv::imwrite(file, map_image(map));
-  } catch (const cv::Exception& e) {
-    throw std::runtime_error("cannot write " + file + ": " + e.err);
+    encoded = !ext.empty() && cv::imencode(ext, map_image(map), bytes);
+  } catch (const cv::Exception&) {
   }
-  if (written) return;
-  const std::string why = why_unwritable(file);
-  throw std::runtime_error("cannot write " + file + ": " +
-                           (why.empty() ? "not as an image (is its extension .png?)" : why));
+  if (!encoded) {
+    const std::string why = why_unwritable(file);
+    throw std::runtime_error("cannot write " + file + ": " +
+                             (why.empty() ? "not as an image (is its extension .png?)" : why));
+  }
+  const std::string tmp = file + ".tmp";
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  std::error_code ec;
+  if (!out) {
+    const int saved = errno;
+    std::filesystem::remove(tmp, ec);
+    const std::string why = why_unwritable(file);
+    throw std::runtime_error("cannot write " + file + ": " +
+                             (why.empty() ? std::string(std::strerror(saved)) : why));
+  }
+  std::filesystem::rename(tmp, file, ec);
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw std::runtime_error("cannot write " + file + ": " + ec.message());
+  }
 }
 
 std::string why_unwritable(const std::string& file) {
