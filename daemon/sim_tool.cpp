@@ -141,6 +141,12 @@ int run_sim(int argc, char** argv) {
     if (!out_dir.empty()) {
       fs::create_directories(out_dir);
       // One run's record: its summary and map replace an earlier run's, and so does the trace.
+      // The earlier ones go first, so that a run that fails leaves no summary of another run
+      // beside its own partial trace.
+      for (const char* file : {"summary.json", "map.png"}) {
+        std::error_code ec;
+        if (fs::is_regular_file(fs::path(out_dir) / file, ec)) fs::remove(fs::path(out_dir) / file);
+      }
       trace = std::make_unique<emu::TraceWriter>(fs::path(out_dir) / "trace.jsonl",
                                                  emu::TraceWriter::Open::Truncate);
       path_m.emplace_back(options.world.start.x_m, options.world.start.y_m);
