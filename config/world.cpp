@@ -187,6 +187,12 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
   arena_keys.finish();
   world.width_m = width.positive();
   world.height_m = height.positive();
+  // Trays for a robot of a few centimetres: the planner maps 1.5 m around its start, and the
+  // tools' true coverage is a 1 mm grid (a 100 m arena asked for 1e10 cells).
+  constexpr double kMaxSide = 3.0;
+  const std::string at_most = "a number > 0 and at most " + format_number(kMaxSide) + " (metres)";
+  if (world.width_m > kMaxSide) width.fail(at_most);
+  if (world.height_m > kMaxSide) height.fail(at_most);
 
   if (obstacles) {
     const std::size_t n = obstacles->array("an array of obstacles", 0);
