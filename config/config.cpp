@@ -178,14 +178,21 @@ void read_single_string(const Reader& r, std::string_view key, std::string& out)
   if (value) out = value->non_empty_string();
 }
 
-void read_control(const Reader& r, Config& c) {
+// A relative path in the file is taken from the file's folder, not from the working directory
+// (which is / under systemd): the file then means the same wherever it is read from.
+std::string from_folder(const std::string& path, const std::filesystem::path& folder) {
+  if (path.empty() || folder.empty() || std::filesystem::path(path).is_absolute()) return path;
+  return (folder / path).lexically_normal().string();
+}
+
+void read_control(const Reader& r, Config& c, const std::filesystem::path& folder) {
   ObjectReader o = r.object();
   const auto socket = o.optional("socket");
   const auto idle_timeout = o.optional("idle_timeout_ms");
   const auto max_clients = o.optional("max_clients");
   o.finish();
   if (socket) {
-    c.control_socket = socket->non_empty_string();
+    c.control_socket = from_folder(socket->non_empty_string(), folder);
     // A Unix socket's path must fit sockaddr_un with its NUL; too long, binding would fail at
     // start with only "File name too long".
     constexpr std::size_t kMaxPath = sizeof(sockaddr_un::sun_path) - 1;
@@ -270,6 +277,7 @@ RobotParams parse_robot_params(const nlohmann::json& obj, const std::string& sou
 Config parse_config(const nlohmann::json& doc, const std::string& source) {
   Config c;
   c.source = source;
+  const std::filesystem::path folder = std::filesystem::path(source).parent_path();
   ObjectReader top = Reader(doc, source, "").object();
   const auto serial = top.optional("serial");
   const auto world = top.optional("world");
@@ -285,13 +293,19 @@ Config parse_config(const nlohmann::json& doc, const std::string& source) {
 
   if (comment) comment->string();
   if (serial) read_serial(*serial, c.serial);
-  if (world) c.world = world->string();
+  if (world) c.world = from_folder(world->string(), folder);
   if (emulator) read_emulator(*emulator, c.emulator);
   if (camera) read_camera(*camera, c.camera);
   if (arena) read_arena(*arena, c.arena);
   if (robot) c.robot = parse_robot_params(robot->json(), source, robot->path());
-  if (control) read_control(*control, c);
-  if (records) read_single_string(*records, "dir", c.records_dir);
+  if (control) read_control(*control, c, folder);
+  if (records) {
+    read_single_string(*records, "dir", c.records_dir);
+    c.records_dir = from_folder(c.records_dir, folder);
+  }
+  c.camera.reference = from_folder(c.camera.reference, folder);
+  if (c.camera.source.starts_with("file:"))
+    c.camera.source = "file:" + from_folder(c.camera.source.substr(5), folder);
   if (http) read_http(*http, c.http);
   return c;
 }

@@ -71,7 +71,11 @@ CameraFeed::CameraFeed(asio::any_io_executor ex, CameraFeedOptions options)
                                why);
   }
   if (!cam.reference.empty()) {
-    file_reference_ = camera::load_reference(cam.reference);
+    try {
+      file_reference_ = camera::load_reference(cam.reference);
+    } catch (const config::InputError& e) {
+      throw config::InputError(options_.config.source.string(), "camera.reference", e.what());
+    }
     camera::check_map_settings(settings, file_reference_.size(), options_.config);
     // A camera delivers camera.width x camera.height (V4l2Source refuses anything else): a
     // reference of another size could map none of its frames.

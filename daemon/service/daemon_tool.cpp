@@ -59,10 +59,9 @@ Loaded load(const std::string& path) {
   if (l.config.world.empty()) {
     l.world = config::paper_tray();
   } else {
-    fs::path world = l.config.world;
-    if (world.is_relative()) world = fs::path(path).parent_path() / world;
-    l.world = config::load_world(world);
-    config::check_start_clearance(l.world, l.config.robot.radius_m(), world.string());
+    // Relative to the config file's folder already (config::load_config).
+    l.world = config::load_world(l.config.world);
+    config::check_start_clearance(l.world, l.config.robot.radius_m(), l.config.world);
   }
   return l;
 }

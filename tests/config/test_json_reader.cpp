@@ -30,7 +30,7 @@ fs::path test_dir() {
 }
 
 fs::path write_file(const std::string& name, const std::string& text) {
-  fs::create_directories(test_dir());
+  fs::create_directories((test_dir() / name).parent_path());
   const fs::path path = test_dir() / name;
   std::ofstream(path) << text;
   return path;
@@ -131,6 +131,31 @@ TEST_F(Files, LoadConfigSetsSource) {
   const Config c = load_config(path);
   EXPECT_EQ(c.source, path);
   EXPECT_EQ(c.serial.baud, 9600);
+}
+
+// Under systemd the working directory is /: a relative path in the file is the file's folder's.
+TEST_F(Files, RelativePathsAreTakenFromTheConfigFilesFolder) {
+  const fs::path path = write_file("lab/coverd.json", R"({
+    "world": "tray.json",
+    "camera": {"source": "file:videos/run.avi", "reference": "../ref.png"},
+    "control": {"socket": "run/control.sock"},
+    "records": {"dir": "runs"}})");
+  const fs::path folder = path.parent_path();
+  const Config c = load_config(path);
+  EXPECT_EQ(c.world, (folder / "tray.json").string());
+  EXPECT_EQ(c.camera.source, "file:" + (folder / "videos/run.avi").string());
+  EXPECT_EQ(c.camera.reference, (folder.parent_path() / "ref.png").string());
+  EXPECT_EQ(c.control_socket, (folder / "run/control.sock").string());
+  EXPECT_EQ(c.records_dir, (folder / "runs").string());
+  // Absolute paths and the other sources stay as written.
+  const fs::path absolute = write_file("abs.json", R"({
+    "camera": {"source": "v4l2:/dev/video0", "reference": "/srv/ref.png"},
+    "records": {"dir": "/var/lib/coverd/runs"}})");
+  const Config a = load_config(absolute);
+  EXPECT_EQ(a.camera.source, "v4l2:/dev/video0");
+  EXPECT_EQ(a.camera.reference, "/srv/ref.png");
+  EXPECT_EQ(a.records_dir, "/var/lib/coverd/runs");
+  EXPECT_EQ(a.control_socket, "/run/coverd/control.sock");
 }
 
 TEST_F(Files, ValidationErrorNamesFile) {
