@@ -2,6 +2,7 @@
 
 #include <csignal>
 #include <iostream>
+#include <typeinfo>
 
 namespace coverd::cli {
 
@@ -28,6 +29,17 @@ std::optional<int> parse_options(const std::string& command, const std::string& 
     if (const auto extra = po::collect_unrecognized(parsed.options, po::include_positional);
         !extra.empty())
       return usage_error(command, "unexpected argument '" + extra.front() + "'");
+    // An unsigned option takes "-1" as 2^32 - 1 (Boost reads it through lexical_cast).
+    for (const auto& option : parsed.options) {
+      const auto it = vm.find(option.string_key);
+      if (it == vm.end() || it->second.defaulted() || option.value.empty()) continue;
+      const std::type_info& type = it->second.value().type();
+      const bool is_unsigned = type == typeid(unsigned) || type == typeid(unsigned long) ||
+                               type == typeid(unsigned long long);
+      if (is_unsigned && option.value.front().find('-') != std::string::npos)
+        return usage_error(command, "--" + option.string_key + " must be a number >= 0, not '" +
+                                        option.value.front() + "'");
+    }
     po::notify(vm);
   } catch (const po::error& e) {
     return usage_error(command, e.what());

@@ -38,6 +38,11 @@ TEST(CoverdTools, HelpVersionAndUnknownCommands) {
   auto stray = testing::run({kCoverd, "sim", "--world", "/nonexistent/w.json", "/tmp/out"});
   EXPECT_EQ(stray.code, 2);
   EXPECT_NE(stray.err.find("unexpected argument '/tmp/out'"), std::string::npos) << stray.err;
+  // Nor does a negative number pass for an unsigned one (it was read as 4294967295).
+  auto negative = testing::run({kCoverd, "sim", "--world", "/nonexistent/w.json", "--seed", "-1"});
+  EXPECT_EQ(negative.code, 2);
+  EXPECT_NE(negative.err.find("--seed must be a number >= 0, not '-1'"), std::string::npos)
+      << negative.err;
 }
 
 TEST(CoverdTools, DriveRejectsBadOptionsAndBadWorlds) {
