@@ -85,18 +85,20 @@ void add(Totals& t, const Task& task, const std::string& name) {
 }
 
 nlohmann::json to_json(const Totals& t) {
-  const auto per_run_cm2 = [&t](double sum_m2) { return t.runs ? 1e4 * sum_m2 / t.runs : 0.0; };
+  // With no runs (--seeds 0 leaves the noisy ones out) a mean is null, not a 0 to be misread.
+  const auto mean = [&t](double sum) { return t.runs ? nlohmann::json(sum / t.runs) : nullptr; };
+  const auto per_run_cm2 = [&mean](double sum_m2) { return mean(1e4 * sum_m2); };
   return {{"runs", t.runs},
-          {"C_reachable_mean", t.runs ? t.c_sum / t.runs : 0.0},
-          {"E_mean", t.runs ? t.e_sum / t.runs : 0.0},
-          {"travel_share_mean", t.runs ? t.travel_share_sum / t.runs : 0.0},
-          {"belief_error_final_mean_m", t.runs ? t.belief_error_sum / t.runs : 0.0},
+          {"C_reachable_mean", mean(t.c_sum)},
+          {"E_mean", mean(t.e_sum)},
+          {"travel_share_mean", mean(t.travel_share_sum)},
+          {"belief_error_final_mean_m", mean(t.belief_error_sum)},
           {"missed_cm2_mean",
            {{"across_x", per_run_cm2(t.missed_sum.across_x_m2)},
             {"across_y", per_run_cm2(t.missed_sum.across_y_m2)},
             {"corner", per_run_cm2(t.missed_sum.corner_m2)},
             {"open", per_run_cm2(t.missed_sum.open_m2)}}},
-          {"worst_C_reachable", t.runs ? t.worst_c : 0.0},
+          {"worst_C_reachable", t.runs ? nlohmann::json(t.worst_c) : nullptr},
           {"worst_run", t.worst},
           {"meeting_targets", t.meeting},
           {"collisions", t.collisions},

@@ -125,6 +125,15 @@ TEST(CoverdTools, BenchPlannerRunsMadeUpLayoutsAndSavesThem) {
   std::filesystem::remove_all(dir);
   EXPECT_EQ(testing::run({kCoverd, "bench", "planner", "--layouts", "0"}).code, 2);
   EXPECT_EQ(testing::run({kCoverd, "bench", "planner", "--jobs", "x"}).code, 2);
+  // With no noisy runs their means are null, not zeros.
+  auto ideal_only = testing::run(
+      {kCoverd, "bench", "planner", "--layouts", "1", "--seeds", "0", "--jobs", "1", "--json"});
+  ASSERT_EQ(ideal_only.code, 0) << ideal_only.err;
+  const auto io = nlohmann::json::parse(ideal_only.out);
+  EXPECT_EQ(io["noisy"]["runs"], 0);
+  EXPECT_TRUE(io["noisy"]["C_reachable_mean"].is_null());
+  EXPECT_TRUE(io["noisy"]["worst_C_reachable"].is_null());
+  EXPECT_TRUE(io["ideal"]["E_mean"].is_number());
 }
 
 }  // namespace
