@@ -239,12 +239,23 @@ int cmd_tail(Client& c, bool as_json) {
 }
 
 int cmd_runs(Client& c, bool as_json) {
-  const json r = c.call("runs");
+  // A reply holds the newest runs that fit one line: older ones come page by page.
+  json all = json::array();
+  json params = json::object();
+  for (;;) {
+    const json r = c.call("runs", params);
+    json page = r.value("runs", json::array());
+    for (auto& run : all) page.push_back(std::move(run));
+    all = std::move(page);
+    if (!r.value("more", false) || !r.contains("next_before")) break;
+    if (params.value("before", json()) == r["next_before"]) break;  // no progress: stop
+    params["before"] = r["next_before"];
+  }
   if (as_json) {
-    std::cout << r.value("runs", json::array()).dump() << '\n';
+    std::cout << all.dump() << '\n';
     return kOk;
   }
-  for (const auto& run : r.value("runs", json::array())) {
+  for (const auto& run : all) {
     std::printf("%-22s %-12s t=%8s s  C=%6s %%  D_a=%8s m  E=%6s  %s\n",
                 run.value("run", "?").c_str(), run.value("state", "?").c_str(),
                 figure(run.value("t_s", json()), "%.1f").c_str(),

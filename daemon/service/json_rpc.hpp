@@ -15,7 +15,8 @@ inline constexpr std::size_t kMaxLineBytes = 64 * 1024;  // the newline not coun
 inline constexpr int kMaxDepth = 32;                     // nesting of arrays and objects
 inline constexpr int kProtoMajor = 1;
 // Minor 1: the error event, the graph and dashboard methods, status keys arena, robot, map, http.
-inline constexpr int kProtoMinor = 1;
+// Minor 2: runs in pages that fit a line (param before; result keys more, next_before).
+inline constexpr int kProtoMinor = 2;
 
 // The JSON-RPC codes of PRODUCT.md.
 enum class Code : int {

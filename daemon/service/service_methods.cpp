@@ -36,7 +36,7 @@ void Service::on_request(const PeerCredentials& peer, const rpc::Request& reques
   } else if (m == "map") {
     method_map(respond);
   } else if (m == "runs") {
-    method_runs(respond);
+    method_runs(request, respond);
   } else if (m == "reference") {
     method_reference(peer, respond);
   } else if (m == "graph") {
@@ -209,10 +209,34 @@ void Service::method_reference(const PeerCredentials& peer, const Responder& res
   });
 }
 
-void Service::method_runs(const Responder& respond) {
+// The newest runs (older than params.before, a run id, when given) that fit one reply line,
+// oldest first; "more" when older ones were left out, "next_before" to ask for them.
+void Service::method_runs(const rpc::Request& request, const Responder& respond) {
+  std::string before;
+  if (const auto it = request.params.find("before"); it != request.params.end()) {
+    if (!it->is_string())
+      return respond.error(
+          rpc::make_error(rpc::Code::invalid_params, "\"before\" must be a run id (a string)"));
+    before = it->get<std::string>();
+  }
+  std::vector<json> all = records_.list();
+  if (!before.empty())
+    std::erase_if(all, [&before](const json& r) { return r.value("run", "") >= before; });
+  // The line's limit less room for the envelope and the records dir.
+  const std::size_t budget = rpc::kMaxLineBytes - 1024 - records_.dir().string().size();
+  std::size_t used = 0, first = all.size();
+  while (first > 0) {
+    const std::size_t size = rpc::dump(all[first - 1]).size() + 1;
+    if (used + size > budget) break;
+    used += size;
+    --first;
+  }
+  if (first == all.size() && !all.empty()) --first;  // one run a reply, whatever its size
   json runs = json::array();
-  for (auto& r : records_.list()) runs.push_back(std::move(r));
-  respond.result({{"runs", runs}, {"records_dir", records_.dir().string()}});
+  for (std::size_t i = first; i < all.size(); ++i) runs.push_back(std::move(all[i]));
+  json result = {{"runs", runs}, {"records_dir", records_.dir().string()}, {"more", first > 0}};
+  if (first > 0) result["next_before"] = runs.front()["run"];
+  respond.result(result);
 }
 
 namespace {

@@ -3,8 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <vector>
 
 #include "daemon/daemon_fixture.hpp"
@@ -297,6 +300,63 @@ TEST(DaemonRun, ASecondDaemonOnTheSameRecordsRefusesToStartAndLeavesTheLiveRunAl
   }
   EXPECT_EQ(error_code(client.call("stop")), 0);
   EXPECT_EQ(read_json(dir / "runs/" + run + "/summary.json")["state"], "stopped");
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
+// A lab's records outgrow one reply line (64 KiB, about 80 summaries): `runs` pages, newest
+// first, and coverctl runs gathers every page.
+TEST(DaemonRun, RunsComeInPagesThatFitALineAndCoverctlListsThemAll) {
+  TempDir dir;
+  const std::string config = write_config(dir, DaemonSetup{});
+  Daemon daemon(config, dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  client.call("subscribe", {{"topics", {"run"}}});
+  const json started = client.call("start", {{"name", "the real one"}});
+  ASSERT_EQ(error_code(started), 0) << started.dump();
+  const std::string real = started["result"]["run"];
+  for (;;) {
+    auto e = client.next_event("run", std::chrono::seconds(30));
+    ASSERT_TRUE(e);
+    if ((*e)["params"]["state"] != "started") break;
+  }
+  // 199 older records, copies of the real one.
+  const fs::path runs_dir = dir / "runs";
+  json summary = read_json(runs_dir / real / "summary.json");
+  for (int i = 0; i < 199; ++i) {
+    char id[32];
+    std::snprintf(id, sizeof id, "20200101T00%04dZ", i);
+    fs::create_directories(runs_dir / id);
+    summary["run"] = id;
+    std::ofstream(runs_dir / id / "summary.json") << summary.dump();
+  }
+  std::vector<std::string> ids;
+  json params = json::object();
+  for (int page = 0; page < 20; ++page) {
+    const json r = client.call("runs", params);
+    ASSERT_EQ(error_code(r), 0) << r.dump().substr(0, 300);
+    EXPECT_LE(r.dump().size(), 65536u);
+    const json& runs = r["result"]["runs"];
+    ASSERT_FALSE(runs.empty());
+    std::vector<std::string> these;
+    for (const auto& run : runs) these.push_back(run["run"]);
+    EXPECT_TRUE(std::is_sorted(these.begin(), these.end()));
+    ids.insert(ids.begin(), these.begin(), these.end());
+    if (!r["result"]["more"].get<bool>()) break;
+    EXPECT_EQ(r["result"]["next_before"], these.front());
+    params["before"] = r["result"]["next_before"];
+  }
+  ASSERT_EQ(ids.size(), 200u);
+  EXPECT_TRUE(std::is_sorted(ids.begin(), ids.end()));
+  EXPECT_EQ(ids.back(), real);
+  auto listed = testing::run({kCoverctl, "--socket", daemon.socket, "runs", "--json"});
+  ASSERT_EQ(listed.code, 0) << listed.err;
+  const json all = json::parse(listed.out);
+  ASSERT_EQ(all.size(), 200u);
+  EXPECT_EQ(all.front()["run"], ids.front());
+  EXPECT_EQ(all.back()["name"], "the real one");
+  EXPECT_EQ(error_code(client.call("runs", {{"before", 7}})), -32602);
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 
