@@ -352,7 +352,8 @@ void Service::on_run_end(const RunEnd& end) {
   const std::string map_path = (run.files.dir / "map.png").string();
   feed_->end_run(map_path, [this, id = run.id, dir = run.files.dir.string(), map_path](
                                std::error_code ec, const std::string& message) {
-    if (ec && feed_->configured()) spdlog::warn("run {}: no map.png: {}", id, message);
+    // Subscribers hear of it as of any record that cannot be written (the summary is final).
+    if (ec && feed_->configured()) records_error(id, map_path, "no map.png: " + message);
     if (options_.observer)
       options_.observer("record",
                         {{"run", id}, {"dir", dir}, {"map", ec ? json() : json(map_path)}});

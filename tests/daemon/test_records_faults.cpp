@@ -223,5 +223,42 @@ TEST(RecordsFaults, ASummaryThatCannotBeWrittenIsNeverLeftLookingComplete) {
   EXPECT_EQ(again.stop(SIGTERM), 0);
 }
 
+// The map is the record's last file, written by the camera thread once the run has ended: a
+// map that cannot be written is an error event, as any record's file that cannot be.
+TEST(RecordsFaults, AMapThatCannotBeWrittenIsAnErrorEvent) {
+  TempDir dir;
+  DaemonSetup setup;
+  setup.camera = "sim";
+  setup.clock = "realtime";
+  setup.speedup = 4.0;
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  client.call("subscribe", {{"topics", {"run"}}});
+  const json started = client.call("start");
+  ASSERT_EQ(error_code(started), 0) << started.dump();
+  const std::string run = started["result"]["run"];
+  const fs::path map = dir.path / "runs" / run / "map.png";
+  fs::create_directories(map / "in-the-way");  // a folder where the map should go
+  EXPECT_EQ(error_code(client.call("stop")), 0);
+  std::optional<json> error;
+  for (auto e = client.next_event("error", std::chrono::seconds(10)); e;
+       e = client.next_event("error", std::chrono::seconds(10))) {
+    if ((*e)["params"]["path"] == map.string()) {
+      error = e;
+      break;
+    }
+  }
+  ASSERT_TRUE(error);
+  EXPECT_EQ((*error)["params"]["what"], "records");
+  EXPECT_EQ((*error)["params"]["run"], run);
+  EXPECT_NE((*error)["params"]["message"].get<std::string>().find("no map.png: cannot write"),
+            std::string::npos)
+      << error->dump();
+  EXPECT_EQ(read_json(dir.path / "runs" / run / "summary.json")["state"], "stopped");
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
 }  // namespace
 }  // namespace coverd::testing
