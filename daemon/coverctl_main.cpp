@@ -272,7 +272,8 @@ int cmd_map(Client& c, const std::string& out) {
   if (!png) throw Failure{kDaemonError, "the daemon's map is not valid base64"};
   std::ofstream file(out, std::ios::binary);
   file.write(reinterpret_cast<const char*>(png->data()), static_cast<std::streamsize>(png->size()));
-  if (!file.flush()) throw Failure{kDaemonError, "cannot write " + out};
+  if (!file.flush())
+    throw Failure{kDaemonError, "cannot write " + out + ": " + std::strerror(errno)};
   std::cout << "wrote " << out << " (" << png->size() << " bytes)\n";
   return kOk;
 }
@@ -312,6 +313,10 @@ int main(int argc, char** argv) {
   std::optional<std::string> name, out;
   for (; i < args.size(); ++i) {
     const std::string& a = args[i];
+    if (a == "--help" || a == "-h") {  // after a command, as before it
+      std::cout << kHelp;
+      return kOk;
+    }
     if ((a == "--name" && command == "start") || (a == "--out" && command == "map")) {
       if (i + 1 == args.size())
         return usage(a + " needs a value (" + (a == "--name" ? "a run name" : "a PNG path") + ")");
