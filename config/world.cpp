@@ -197,7 +197,21 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
   if (obstacles) {
     const std::size_t n = obstacles->array("an array of obstacles", 0);
     world.obstacles.reserve(n);
-    for (std::size_t i = 0; i < n; ++i) world.obstacles.push_back(read_obstacle(obstacles->at(i)));
+    for (std::size_t i = 0; i < n; ++i) {
+      const Reader r = obstacles->at(i);
+      world.obstacles.push_back(read_obstacle(r));
+      // Touching or crossing the arena's edge is fine; wholly beyond it is most likely a slip
+      // of units or of the arena's size, and would be dropped without a word.
+      Eigen::Vector2d lo = world.obstacles.back()[0], hi = lo;
+      for (const auto& p : world.obstacles.back()) {
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+      }
+      if (hi.x() < 0.0 || hi.y() < 0.0 || lo.x() > world.width_m || lo.y() > world.height_m)
+        r.fail_message("expected an obstacle that reaches the arena (0..arena.width_m, " +
+                       format_number(world.width_m) + ", by 0..arena.height_m, " +
+                       format_number(world.height_m) + "); this one lies wholly outside it");
+    }
   }
 
   read_start(start, world);

@@ -154,6 +154,8 @@ const BadWorld kBadWorlds[] = {
     {"missing_width", [](json& d) { d["arena"].erase("width_m"); }, "arena.width_m",
      "expected a number > 0; got nothing"},
     {"missing_start", [](json& d) { d.erase("start"); }, "start", "got nothing"},
+    {"obstacle_outside", [](json& d) { set(d, "/obstacles/0/rect", "[1.0, 1.0, 0.2, 0.1]"); },
+     "obstacles[0]", "lies wholly outside it"},
     {"arena_too_wide", [](json& d) { set(d, "/arena/width_m", "100"); }, "arena.width_m",
      "at most 3 (metres); got the number 100"},
     {"arena_too_high", [](json& d) { set(d, "/arena/height_m", "3.5"); }, "arena.height_m",
