@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "config/error.hpp"
 
@@ -95,9 +97,60 @@ nlohmann::json read_json_file(const std::filesystem::path& path) {
   return parse_json_text(read_text(path), path.string());
 }
 
+namespace {
+
+// Where the parser is, for naming a duplicated key: nlohmann keeps the last of two silently,
+// so a file with two "arena" objects meant the second one without a word.
+struct Frame {
+  bool array = false;
+  std::size_t next = 0;  // arrays: the next element's index
+  std::string path;
+  std::string key;  // objects: the key being read
+  std::vector<std::string> keys;
+};
+
+std::string child_path(Frame& f) {
+  if (f.array) return f.path + "[" + std::to_string(f.next++) + "]";
+  return f.path.empty() ? f.key : f.path + "." + f.key;
+}
+
+}  // namespace
+
 nlohmann::json parse_json_text(const std::string& text, const std::string& source) {
+  std::vector<Frame> stack;
+  const nlohmann::json::parser_callback_t track = [&](int, nlohmann::json::parse_event_t event,
+                                                      nlohmann::json& parsed) {
+    using E = nlohmann::json::parse_event_t;
+    switch (event) {
+      case E::object_start:
+      case E::array_start: {
+        Frame f;
+        f.array = event == E::array_start;
+        if (!stack.empty()) f.path = child_path(stack.back());
+        stack.push_back(std::move(f));
+        break;
+      }
+      case E::object_end:
+      case E::array_end:
+        if (!stack.empty()) stack.pop_back();
+        break;
+      case E::key: {
+        Frame& f = stack.back();
+        f.key = parsed.get<std::string>();
+        if (std::find(f.keys.begin(), f.keys.end(), f.key) != f.keys.end())
+          throw InputError(source, f.path.empty() ? f.key : f.path + "." + f.key,
+                           "duplicate key: the file gives it twice, and only one can count");
+        f.keys.push_back(f.key);
+        break;
+      }
+      case E::value:
+        if (!stack.empty() && stack.back().array) ++stack.back().next;
+        break;
+    }
+    return true;
+  };
   try {
-    return nlohmann::json::parse(text);
+    return nlohmann::json::parse(text, track);
   } catch (const nlohmann::json::parse_error& e) {
     const std::size_t offset = std::min(e.byte == 0 ? 0 : e.byte - 1, text.size());
     const auto begin = text.begin();

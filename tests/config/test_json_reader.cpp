@@ -105,6 +105,23 @@ TEST_F(Files, BadJsonReportsLineAndColumn) {
   EXPECT_EQ(what.find("json.exception"), std::string::npos) << what;
 }
 
+// nlohmann keeps the last of two equal keys: a file with two "arena" objects meant the second.
+TEST_F(Files, ADuplicateKeyIsNamed) {
+  const fs::path path = write_file("dup.json", R"({"arena": {"width_m": 0.75, "height_m": 0.75},
+    "obstacles": [{"rect": [0.1, 0.1, 0.1, 0.1]}, [], {"rect": [0.3, 0.3, 0.1, 0.1],
+    "rect": [0.4, 0.4, 0.1, 0.1]}], "start": {"x_m": 0.035, "y_m": 0.035, "theta_deg": 0}})");
+  const InputError e = error_of([&] { load_world(path); });
+  EXPECT_EQ(e.key(), "obstacles[2].rect") << e.what();
+  EXPECT_NE(std::string(e.what()).find("duplicate key"), std::string::npos) << e.what();
+  const fs::path twice = write_file("twice.json", R"({"serial": {"baud": 9600},
+    "serial": {"baud": 19200}})");
+  EXPECT_EQ(error_of([&] { load_config(twice); }).key(), "serial");
+  // The same key in two objects is no duplicate.
+  const fs::path fine = write_file("fine.json", R"({"serial": {"baud": 9600},
+    "emulator": {"clock": "lockstep"}, "camera": {"source": "none"}})");
+  EXPECT_NO_THROW(load_config(fine));
+}
+
 TEST_F(Files, TruncatedJsonReportsLastLine) {
   const fs::path path = write_file("cut.json", "{\"serial\": {\n\"baud\": 9600,\n");
   const InputError e = error_of([&] { load_config(path); });

@@ -44,7 +44,12 @@ inline std::optional<nlohmann::json> parse_text(const std::uint8_t* data, std::s
   try {
     return config::detail::parse_json_text(text, kSource);
   } catch (const config::InputError& e) {
-    FUZZ_CHECK(e.file() == kSource && e.key().empty());
+    FUZZ_CHECK(e.file() == kSource);
+    if (std::string_view(e.what()).find(": duplicate key: ") != std::string_view::npos) {
+      FUZZ_CHECK(std::string_view(e.what()).starts_with("fuzz.json: "));  // names the key
+      return std::nullopt;
+    }
+    FUZZ_CHECK(e.key().empty());
     FUZZ_CHECK(std::string_view(e.what()).starts_with("fuzz.json: invalid JSON"));
     check_location(text, e.what());
   } catch (const std::exception&) {
