@@ -101,11 +101,27 @@ int run_camera_bench(int argc, char** argv) {
     in = camera::load_measure_inputs(config_path, reference);
     camera::FileSource source(video);
     cv::Mat frame;
+    camera::ReadResult last;
     while (static_cast<int>(frames.size()) < max_frames &&
-           source.read(frame).status == camera::ReadStatus::frame) {
+           (last = source.read(frame)).status == camera::ReadStatus::frame) {
       if (frames.empty()) camera::check_first_frame(frame, video, in, reference);
+      // As measure refuses them: the timed runs would throw on it, outside any message.
+      if (!frames.empty() &&
+          (frame.size() != frames.front().size() || frame.type() != frames.front().type()))
+        throw config::InputError(video, "",
+                                 "frame " + std::to_string(frames.size() + 1) +
+                                     " differs in size or type from the first");
       frames.push_back(frame.clone());
     }
+    // A frame that does not decode, or a file that ends before the frames its container
+    // announces, is a damaged recording, as measure says (one frame of slack, as there).
+    if (!last.message.empty()) throw std::runtime_error(last.message);
+    if (static_cast<int>(frames.size()) < max_frames &&
+        source.frames_read() + 1 < source.frame_count())
+      throw config::InputError(video, "",
+                               "the video ends after " + std::to_string(source.frames_read()) +
+                                   " of the " + std::to_string(source.frame_count()) +
+                                   " frames its container announces (cut short?)");
     if (frames.empty()) throw config::InputError(video, "", "the video has no frames");
   } catch (const std::runtime_error& e) {  // config::InputError included
     std::fprintf(stderr, "coverd bench camera: %s\n", e.what());

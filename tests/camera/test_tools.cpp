@@ -232,6 +232,12 @@ TEST(MeasureTool, ADamagedRecordingIsBadInput) {
   EXPECT_EQ(c.code, 2);
   EXPECT_NE(c.err.find("cut.avi: the video ends after 7 of the 12 frames"), std::string::npos)
       << c.err;
+  // The camera benchmark says so too, instead of timing the frames before the cut.
+  auto bench = testing::run({kCoverd, "bench", "camera", "--video", dir / "cut.avi", "--reference",
+                             run.reference, "--config", run.config});
+  EXPECT_EQ(bench.code, 2);
+  EXPECT_NE(bench.err.find("cut.avi: the video ends after 7 of the 12 frames"), std::string::npos)
+      << bench.err;
 }
 
 // The test videos' maker: a misspelt codec or view is an error, not the default in silence.
