@@ -184,9 +184,19 @@ void Service::finish_shutdown() {
   }
   watchdog_timer_.cancel();
   status_timer_.cancel();
+  // The camera thread writes the maps it was asked for before it ends; what it answers then
+  // no longer reaches us, so the runs still waiting for theirs end here, before the sockets
+  // close (their clients still get the run's end).
+  feed_->stop();
+  while (!ending_.empty()) {
+    const std::string id = ending_.begin()->first;
+    std::error_code ec;
+    const bool written = std::filesystem::exists(ending_.begin()->second.dir / "map.png", ec);
+    complete_run_end(
+        id, written ? std::nullopt : std::optional<std::string>("the daemon stopped first"));
+  }
   if (http_) http_->stop();
   if (server_) server_->stop();
-  feed_->stop();
   if (on_shutdown_) std::exchange(on_shutdown_, nullptr)();
 }
 
@@ -342,33 +352,60 @@ void Service::on_run_end(const RunEnd& end) {
   summary["pauses"] = end.pauses;
   summary["paused_s"] = end.paused_s;
   if (!run.records_errors.empty()) summary["records_error"] = run.records_errors;
+  run_.reset();
+  EndingRun ending;
+  ending.id = run.id;
+  ending.dir = run.files.dir;
+  ending.summary = std::move(summary);
+  ending.result = {{"run", run.id},
+                   {"state", state},
+                   {"reason", end.reason},
+                   {"t_s", end.t_s},
+                   {"D_a", end.d_a_m}};
+  ending.failed = end.kind == RunEndKind::failed;
+  ending.stop_waiters = std::move(run.stop_waiters);
+  ending_[run.id] = std::move(ending);
+  update_status();
+  const std::string map_path = (run.files.dir / "map.png").string();
+  feed_->end_run(map_path, [this, id = run.id](std::error_code ec, const std::string& message) {
+    complete_run_end(id, ec ? std::optional<std::string>(message) : std::nullopt);
+  });
+}
+
+void Service::complete_run_end(const std::string& id,
+                               const std::optional<std::string>& map_problem) {
+  const auto it = ending_.find(id);
+  if (it == ending_.end()) return;
+  EndingRun e = std::move(it->second);
+  ending_.erase(it);
+  const std::string map_path = (e.dir / "map.png").string();
+  if (map_problem && feed_->configured()) {
+    // The map is the record's too: its failure is listed as any file's.
+    if (!e.summary.contains("records_error")) e.summary["records_error"] = json::array();
+    e.summary["records_error"].push_back({{"file", "map.png"},
+                                          {"path", map_path},
+                                          {"message", *map_problem},
+                                          {"t_s", e.result["t_s"]}});
+    records_error(id, map_path, "no map.png: " + *map_problem);
+  }
   // On failure summary.json still says "running" (no temporary is left): the next start marks
   // the record interrupted, never complete.
-  if (auto ec = records_.write_summary(run.id, summary))
-    records_error(run.id, (run.files.dir / "summary.json").string(),
+  if (auto ec = records_.write_summary(id, e.summary))
+    records_error(id, (e.dir / "summary.json").string(),
                   "cannot write the run's summary: " + ec.message() +
                       "; the record stays unfinished and is marked interrupted at the next start");
-  run_.reset();
-  const std::string map_path = (run.files.dir / "map.png").string();
-  feed_->end_run(map_path, [this, id = run.id, dir = run.files.dir.string(), map_path](
-                               std::error_code ec, const std::string& message) {
-    // Subscribers hear of it as of any record that cannot be written (the summary is final).
-    if (ec && feed_->configured()) records_error(id, map_path, "no map.png: " + message);
-    if (options_.observer)
-      options_.observer("record",
-                        {{"run", id}, {"dir", dir}, {"map", ec ? json() : json(map_path)}});
-  });
-  publish(Topic::run, "run", {{"run", run.id}, {"state", state}, {"reason", end.reason}});
-  if (end.kind == RunEndKind::failed)
-    spdlog::warn("run {} failed: {}", run.id, end.reason);
+  const std::string& state = e.result["state"].get_ref<const std::string&>();
+  const std::string& reason = e.result["reason"].get_ref<const std::string&>();
+  publish(Topic::run, "run", {{"run", id}, {"state", state}, {"reason", reason}});
+  if (e.failed)
+    spdlog::warn("run {} failed: {}", id, reason);
   else
-    spdlog::info("run {} {}: {}", run.id, state, end.reason);
-  const json result = {{"run", run.id},
-                       {"state", state},
-                       {"reason", end.reason},
-                       {"t_s", end.t_s},
-                       {"D_a", end.d_a_m}};
-  for (const auto& waiter : run.stop_waiters) waiter.result(result);
+    spdlog::info("run {} {}: {}", id, state, reason);
+  for (const auto& waiter : e.stop_waiters) waiter.result(e.result);
+  if (options_.observer)
+    options_.observer(
+        "record",
+        {{"run", id}, {"dir", e.dir.string()}, {"map", map_problem ? json() : json(map_path)}});
   update_status();
 }
 

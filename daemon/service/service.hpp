@@ -97,6 +97,19 @@ class Service final : public RequestHandler {
     nlohmann::json records_errors = nlohmann::json::array();
   };
 
+  // A run that has ended and waits for its map.png, which the camera thread writes, before
+  // its summary is written and its end announced: a record that says it is complete is.
+  struct EndingRun {
+    std::string id;
+    std::filesystem::path dir;
+    nlohmann::json summary;
+    nlohmann::json result;  // the stop reply; its state and reason go in the run event
+    bool failed = false;
+    std::vector<Responder> stop_waiters;
+  };
+  // The second half of a run's end, once its map is written or has failed (`map_problem`).
+  void complete_run_end(const std::string& id, const std::optional<std::string>& map_problem);
+
   void method_status(const Responder& respond);
   void method_start(const PeerCredentials& peer, const rpc::Request& request,
                     const Responder& respond);
@@ -145,6 +158,7 @@ class Service final : public RequestHandler {
   asio::steady_timer status_timer_;
   asio::steady_timer shutdown_timer_;
   std::optional<ActiveRun> run_;
+  std::map<std::string, EndingRun> ending_;
   std::optional<CoverageAreas> areas_;
   double floor_area_m2_ = 0.0;  // for D_m without a camera: the world's free floor
   double arena_area_m2_ = 0.0;  // what the camera's map spans: the world in replay mode

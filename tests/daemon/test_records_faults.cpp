@@ -256,7 +256,46 @@ TEST(RecordsFaults, AMapThatCannotBeWrittenIsAnErrorEvent) {
   EXPECT_NE((*error)["params"]["message"].get<std::string>().find("no map.png: cannot write"),
             std::string::npos)
       << error->dump();
-  EXPECT_EQ(read_json(dir.path / "runs" / run / "summary.json")["state"], "stopped");
+  // The summary, written after the map, lists it; the stop's answer came after both.
+  const json summary = read_json(dir.path / "runs" / run / "summary.json");
+  EXPECT_EQ(summary["state"], "stopped");
+  ASSERT_TRUE(summary.contains("records_error")) << summary.dump();
+  EXPECT_EQ(summary["records_error"][0]["file"], "map.png");
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
+// A record is complete when it says so: once the stop is answered, or the run event has come,
+// the summary is final and map.png is there.
+TEST(RecordsFaults, TheRunsEndIsAnnouncedOnceItsRecordIsComplete) {
+  TempDir dir;
+  DaemonSetup setup;
+  setup.camera = "sim";
+  setup.clock = "realtime";
+  setup.speedup = 4.0;
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient watcher(daemon.socket);
+  watcher.call("subscribe", {{"topics", {"run"}}});
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  for (int i = 0; i < 3; ++i) {
+    const json started = client.call("start");
+    ASSERT_EQ(error_code(started), 0) << started.dump();
+    const std::string run = started["result"]["run"];
+    const fs::path folder = dir.path / "runs" / run;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    ASSERT_EQ(error_code(client.call("stop")), 0);
+    EXPECT_EQ(read_json(folder / "summary.json")["state"], "stopped");
+    EXPECT_TRUE(fs::is_regular_file(folder / "map.png"));
+    for (;;) {
+      auto e = watcher.next_event("run", std::chrono::seconds(10));
+      ASSERT_TRUE(e);
+      if ((*e)["params"]["run"] != run || (*e)["params"]["state"] == "started") continue;
+      EXPECT_EQ(read_json(folder / "summary.json")["state"], "stopped");
+      EXPECT_TRUE(fs::is_regular_file(folder / "map.png"));
+      break;
+    }
+  }
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 
