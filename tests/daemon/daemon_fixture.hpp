@@ -52,6 +52,16 @@ struct DaemonSetup {
   nlohmann::json extra = nlohmann::json::object();
 };
 
+// Replay mode paced at 4 robot seconds per wall second: a run lasts long enough to act on
+// while it goes.
+inline DaemonSetup paced_setup(const std::string& camera = "none") {
+  DaemonSetup s;
+  s.clock = "realtime";
+  s.speedup = 4.0;
+  s.camera = camera;
+  return s;
+}
+
 // Writes dir/coverd.json; the socket is dir/control.sock, the records dir/runs.
 inline std::string write_config(const TempDir& dir, const DaemonSetup& s) {
   nlohmann::json config = {

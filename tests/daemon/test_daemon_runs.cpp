@@ -162,9 +162,7 @@ TEST(DaemonRun, SigtermMidRunStopsTheRobotAndWritesTheSummary) {
 // odometry started at the world's start pose, and every figure of that run was off.
 TEST(DaemonRun, EveryReplayRunStartsWhereTheWorldPutsTheRobot) {
   TempDir dir;
-  DaemonSetup setup;
-  setup.clock = "realtime";
-  setup.speedup = 4.0;
+  const DaemonSetup setup = paced_setup();
   Daemon daemon(write_config(dir, setup), dir / "control.sock");
   ASSERT_TRUE(daemon.running);
   RpcClient client(daemon.socket);
@@ -235,9 +233,7 @@ TEST(DaemonRun, ALostLinkFailsTheRunWithAReason) {
 
 TEST(DaemonRun, AKilledRunIsMarkedInterruptedAtTheNextStart) {
   TempDir dir;
-  DaemonSetup setup;
-  setup.clock = "realtime";
-  setup.speedup = 4.0;
+  const DaemonSetup setup = paced_setup();
   const std::string config = write_config(dir, setup);
   std::string run;
   {
@@ -269,9 +265,7 @@ TEST(DaemonRun, AKilledRunIsMarkedInterruptedAtTheNextStart) {
 // the live run for one a kill cut short: it refuses to start, naming the daemon that has them.
 TEST(DaemonRun, ASecondDaemonOnTheSameRecordsRefusesToStartAndLeavesTheLiveRunAlone) {
   TempDir dir;
-  DaemonSetup setup;
-  setup.clock = "realtime";
-  setup.speedup = 4.0;
+  const DaemonSetup setup = paced_setup();
   const std::string config = write_config(dir, setup);
   Daemon daemon(config, dir / "control.sock");
   ASSERT_TRUE(daemon.running);

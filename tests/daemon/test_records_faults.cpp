@@ -227,10 +227,7 @@ TEST(RecordsFaults, ASummaryThatCannotBeWrittenIsNeverLeftLookingComplete) {
 // map that cannot be written is an error event, as any record's file that cannot be.
 TEST(RecordsFaults, AMapThatCannotBeWrittenIsAnErrorEvent) {
   TempDir dir;
-  DaemonSetup setup;
-  setup.camera = "sim";
-  setup.clock = "realtime";
-  setup.speedup = 4.0;
+  const DaemonSetup setup = paced_setup("sim");
   Daemon daemon(write_config(dir, setup), dir / "control.sock");
   ASSERT_TRUE(daemon.running);
   RpcClient client(daemon.socket);
@@ -268,10 +265,7 @@ TEST(RecordsFaults, AMapThatCannotBeWrittenIsAnErrorEvent) {
 // the summary is final and map.png is there.
 TEST(RecordsFaults, TheRunsEndIsAnnouncedOnceItsRecordIsComplete) {
   TempDir dir;
-  DaemonSetup setup;
-  setup.camera = "sim";
-  setup.clock = "realtime";
-  setup.speedup = 4.0;
+  const DaemonSetup setup = paced_setup("sim");
   Daemon daemon(write_config(dir, setup), dir / "control.sock");
   ASSERT_TRUE(daemon.running);
   RpcClient watcher(daemon.socket);
