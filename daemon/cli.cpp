@@ -2,7 +2,8 @@
 
 #include <csignal>
 #include <iostream>
-#include <typeinfo>
+
+#include "config/command_line.hpp"
 
 namespace coverd::cli {
 
@@ -24,22 +25,8 @@ std::optional<int> parse_options(const std::string& command, const std::string& 
       std::cout << usage << "\n\n" << desc << '\n';
       return kOk;
     }
-    // No subcommand takes arguments besides its options: a stray word (a path whose --out was
-    // forgotten) would otherwise be dropped without a word.
-    if (const auto extra = po::collect_unrecognized(parsed.options, po::include_positional);
-        !extra.empty())
-      return usage_error(command, "unexpected argument '" + extra.front() + "'");
-    // An unsigned option takes "-1" as 2^32 - 1 (Boost reads it through lexical_cast).
-    for (const auto& option : parsed.options) {
-      const auto it = vm.find(option.string_key);
-      if (it == vm.end() || it->second.defaulted() || option.value.empty()) continue;
-      const std::type_info& type = it->second.value().type();
-      const bool is_unsigned = type == typeid(unsigned) || type == typeid(unsigned long) ||
-                               type == typeid(unsigned long long);
-      if (is_unsigned && option.value.front().find('-') != std::string::npos)
-        return usage_error(command, "--" + option.string_key + " must be a number >= 0, not '" +
-                                        option.value.front() + "'");
-    }
+    if (const std::string problem = config::command_line_problem(parsed, vm); !problem.empty())
+      return usage_error(command, problem);
     po::notify(vm);
   } catch (const po::error& e) {
     return usage_error(command, e.what());

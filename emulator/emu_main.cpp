@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "config/command_line.hpp"
 #include "config/error.hpp"
 #include "config/world.hpp"
 #include "emulator/command_processor.hpp"
@@ -109,7 +110,10 @@ std::optional<int> parse(int argc, char** argv, Options& out) {
       "boot banner)");
   po::variables_map vm;
   try {
-    po::store(po::parse_command_line(argc, argv, desc), vm);
+    const auto parsed = po::command_line_parser(argc, argv).options(desc).run();
+    po::store(parsed, vm);
+    if (const std::string problem = config::command_line_problem(parsed, vm); !problem.empty())
+      return usage_error(problem);
     po::notify(vm);
   } catch (const po::error& e) {
     return usage_error(e.what());

@@ -55,6 +55,8 @@ TEST(KheperaEmu, BadUsageExitsTwoWithAReason) {
       {{"--world", kWorld, "--link", link, "--ir-noise", "nan"}, "noise"},
       {{"--world", kWorld, "--link", link, "--odometry-noise", "-0.1"}, "noise"},
       {{"--world", kWorld, "--link", link, "--frobnicate"}, "frobnicate"},
+      {{"--world", kWorld, "--link", link, "stray"}, "unexpected argument 'stray'"},
+      {{"--world", kWorld, "--link", link, "--seed", "-1"}, "--seed must be a number >= 0"},
   };
   for (const auto& c : cases) {
     std::vector<std::string> argv{kEmu};
