@@ -144,8 +144,9 @@ int run_sim(int argc, char** argv) {
       // The earlier ones go first, so that a run that fails leaves no summary of another run
       // beside its own partial trace.
       for (const char* file : {"summary.json", "map.png"}) {
+        const fs::path earlier = fs::path(out_dir) / file;
         std::error_code ec;
-        if (fs::is_regular_file(fs::path(out_dir) / file, ec)) fs::remove(fs::path(out_dir) / file);
+        if (fs::is_regular_file(earlier, ec)) fs::remove(earlier);
       }
       trace = std::make_unique<emu::TraceWriter>(fs::path(out_dir) / "trace.jsonl",
                                                  emu::TraceWriter::Open::Truncate);

@@ -212,6 +212,16 @@ void Service::publish(Topic topic, const char* method, json params) {
   if (options_.observer) options_.observer(method, params);
 }
 
+namespace {
+
+// One entry of a summary's records_error list.
+json records_error_entry(const std::string& file, const std::string& path,
+                         const std::string& message, const json& t_s) {
+  return {{"file", file}, {"path", path}, {"message", message}, {"t_s", t_s}};
+}
+
+}  // namespace
+
 void Service::record(ActiveRun& run, JsonLines& lines, const json& value, const char* file) {
   if (!lines) return;
   const auto ec = lines.append(value);
@@ -219,10 +229,8 @@ void Service::record(ActiveRun& run, JsonLines& lines, const json& value, const 
   // Stop the file here so that it stays a whole prefix of the run, with no gap inside.
   lines.close();
   const std::string path = (run.files.dir / file).string();
-  run.records_errors.push_back({{"file", file},
-                                {"path", path},
-                                {"message", ec.message()},
-                                {"t_s", run.last ? json(run.last->t_s) : json()}});
+  run.records_errors.push_back(
+      records_error_entry(file, path, ec.message(), run.last ? json(run.last->t_s) : json()));
   records_error(run.id, path,
                 "cannot append to " + std::string(file) + ": " + ec.message() +
                     "; the run goes on, the file is written no further");
@@ -354,7 +362,6 @@ void Service::on_run_end(const RunEnd& end) {
   if (!run.records_errors.empty()) summary["records_error"] = run.records_errors;
   run_.reset();
   EndingRun ending;
-  ending.id = run.id;
   ending.dir = run.files.dir;
   ending.summary = std::move(summary);
   ending.result = {{"run", run.id},
@@ -382,10 +389,8 @@ void Service::complete_run_end(const std::string& id,
   if (map_problem && feed_->configured()) {
     // The map is the record's too: its failure is listed as any file's.
     if (!e.summary.contains("records_error")) e.summary["records_error"] = json::array();
-    e.summary["records_error"].push_back({{"file", "map.png"},
-                                          {"path", map_path},
-                                          {"message", *map_problem},
-                                          {"t_s", e.result["t_s"]}});
+    e.summary["records_error"].push_back(
+        records_error_entry("map.png", map_path, *map_problem, e.result["t_s"]));
     records_error(id, map_path, "no map.png: " + *map_problem);
   }
   // On failure summary.json still says "running" (no temporary is left): the next start marks

@@ -99,8 +99,7 @@ class Service final : public RequestHandler {
 
   // A run that has ended and waits for its map.png, which the camera thread writes, before
   // its summary is written and its end announced: a record that says it is complete is.
-  struct EndingRun {
-    std::string id;
+  struct EndingRun {  // in ending_, by run id
     std::filesystem::path dir;
     nlohmann::json summary;
     nlohmann::json result;  // the stop reply; its state and reason go in the run event
