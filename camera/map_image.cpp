@@ -10,6 +10,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <string_view>
+
+#include "config/files.hpp"
 
 namespace coverd::camera {
 
@@ -95,24 +98,10 @@ void write_map_png(const CoverageMap& map, const std::string& file) {
     throw std::runtime_error("cannot write " + file + ": " +
                              (why.empty() ? "not as an image (is its extension .png?)" : why));
   }
-  const std::string tmp = file + ".tmp";
-  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-  out.write(reinterpret_cast<const char*>(bytes.data()),
-            static_cast<std::streamsize>(bytes.size()));
-  out.close();
-  std::error_code ec;
-  if (!out) {
-    const int saved = errno;
-    std::filesystem::remove(tmp, ec);
+  const std::string_view data(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  if (const std::error_code ec = files::write_file_atomically(file, data)) {
     const std::string why = why_unwritable(file);
-    throw std::runtime_error("cannot write " + file + ": " +
-                             (why.empty() ? std::string(std::strerror(saved)) : why));
-  }
-  std::filesystem::rename(tmp, file, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw std::runtime_error("cannot write " + file + ": " + ec.message());
+    throw std::runtime_error("cannot write " + file + ": " + (why.empty() ? ec.message() : why));
   }
 }
 

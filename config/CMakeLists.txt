@@ -4,5 +4,5 @@ configure_file(builtin_world.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_world.cp
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/worlds/paper-tray.json)
 
 coverd_library(coverd_config
-  SOURCES world.cpp random_world.cpp config.cpp json_reader.cpp ${CMAKE_CURRENT_BINARY_DIR}/builtin_world.cpp
+  SOURCES world.cpp files.cpp random_world.cpp config.cpp json_reader.cpp ${CMAKE_CURRENT_BINARY_DIR}/builtin_world.cpp
   DEPS Eigen3::Eigen nlohmann_json::nlohmann_json)

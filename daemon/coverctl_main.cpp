@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "config/files.hpp"
 #include "daemon/service/base64.hpp"
-#include "emulator/pty.hpp"
 
 namespace {
 
@@ -149,7 +149,7 @@ class Client {
 
  private:
   std::string path_;
-  coverd::emu::UniqueFd fd_;
+  coverd::files::UniqueFd fd_;
   std::string buffer_;
   int last_id_ = 0;
 };

@@ -2,11 +2,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <string_view>
+
+#include "config/files.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -151,13 +156,19 @@ void write_truth_map_png(const emu::TruthMap& truth, const std::vector<Eigen::Ve
   cv::Mat caption = image(cv::Rect(0, grid.rows(), width, kMapCaptionPx));
   draw_caption(truth.summary(), caption);
 
-  bool written = false;
+  // Whole or not at all, as the daemon's map.png: encoded first, then written atomically.
+  const std::string ext = std::filesystem::path(file).extension().string();
+  std::vector<std::uint8_t> bytes;
   try {
-    written = cv::imwrite(file, image);
+    if (ext.empty() || !cv::imencode(ext, image, bytes))
+      throw std::runtime_error("cannot write " + file +
+                               ": not as an image (is its extension .png?)");
   } catch (const cv::Exception& e) {
     throw std::runtime_error("cannot write " + file + ": " + e.err);
   }
-  if (!written) throw std::runtime_error("cannot write " + file);
+  const std::string_view data(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  if (const std::error_code ec = files::write_file_atomically(file, data))
+    throw std::runtime_error("cannot write " + file + ": " + ec.message());
 }
 
 }  // namespace coverd::daemon

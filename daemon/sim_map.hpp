@@ -30,8 +30,8 @@ inline constexpr int kMapCaptionPx = 56;
 
 // Draws `truth` (cells read through truth.grid() and truth.reachable()) with `path_m`, the
 // robot's true centre at successive instants in metres (non-finite points break the line), and
-// writes it to `file`, whose extension picks the format (".png"). Throws std::runtime_error
-// naming the file when it cannot be encoded or written.
+// writes it to `file` whole or not at all; the extension picks the format (".png"). Throws
+// std::runtime_error naming the file when it cannot be encoded or written.
 void write_truth_map_png(const emu::TruthMap& truth, const std::vector<Eigen::Vector2d>& path_m,
                          const std::string& file);
 

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -12,6 +11,7 @@
 #include <vector>
 
 #include "config/error.hpp"
+#include "config/files.hpp"
 #include "daemon/cli.hpp"
 #include "daemon/sim_map.hpp"
 #include "daemon/sim_run.hpp"
@@ -83,27 +83,8 @@ nlohmann::json to_json(const SimSummary& s) {
 
 // summary.json appears whole or not at all.
 void write_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp);
-    out << text << '\n';
-    if (!out.flush()) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  fs::rename(tmp, path);
-}
-
-// map.png likewise; the temporary keeps a .png ending, which is what picks the encoder.
-void write_map_atomically(const fs::path& path, const emu::TruthMap& truth,
-                          const std::vector<Eigen::Vector2d>& path_m) {
-  const fs::path tmp = path.string() + ".tmp.png";
-  try {
-    write_truth_map_png(truth, path_m, tmp.string());
-    fs::rename(tmp, path);
-  } catch (...) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    throw;
-  }
+  if (const std::error_code ec = files::write_file_atomically(path, text + "\n"))
+    throw std::runtime_error("cannot write " + path.string() + ": " + ec.message());
 }
 
 }  // namespace
@@ -156,7 +137,7 @@ int run_sim(int argc, char** argv) {
         path_m.emplace_back(robot.pose().x_m, robot.pose().y_m);
       };
       options.on_finish = [&](const emu::TruthMap& truth) {
-        write_map_atomically(fs::path(out_dir) / "map.png", truth, path_m);
+        write_truth_map_png(truth, path_m, (fs::path(out_dir) / "map.png").string());
       };
     }
   } catch (const std::exception& e) {

@@ -19,16 +19,6 @@ std::error_code last_error() {
 
 }  // namespace
 
-UniqueFd& UniqueFd::operator=(UniqueFd&& other) noexcept {
-  if (this != &other) reset(other.release());
-  return *this;
-}
-
-void UniqueFd::reset(int fd) {
-  if (fd_ >= 0) ::close(fd_);
-  fd_ = fd;
-}
-
 PtyPair& PtyPair::operator=(PtyPair&& other) noexcept {
   if (this != &other) {
     close();

@@ -7,30 +7,9 @@
 #include <string>
 #include <system_error>
 
+#include "config/files.hpp"
+
 namespace coverd::emu {
-
-class UniqueFd {
- public:
-  UniqueFd() = default;
-  explicit UniqueFd(int fd) : fd_(fd) {}
-  UniqueFd(UniqueFd&& other) noexcept : fd_(other.release()) {}
-  UniqueFd& operator=(UniqueFd&& other) noexcept;
-  UniqueFd(const UniqueFd&) = delete;
-  UniqueFd& operator=(const UniqueFd&) = delete;
-  ~UniqueFd() { reset(); }
-
-  int get() const { return fd_; }
-  int release() {
-    const int fd = fd_;
-    fd_ = -1;
-    return fd;
-  }
-  void reset(int fd = -1);
-  explicit operator bool() const { return fd_ >= 0; }
-
- private:
-  int fd_ = -1;
-};
 
 class PtyPair {
  public:
@@ -52,8 +31,8 @@ class PtyPair {
   void close(bool unlink_symlink = true);
 
  private:
-  UniqueFd master_;
-  UniqueFd slave_;
+  files::UniqueFd master_;
+  files::UniqueFd slave_;
   std::string slave_path_;
   std::string link_path_;
 };

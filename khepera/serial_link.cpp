@@ -1,22 +1,19 @@
 #include "khepera/serial_link.hpp"
 
-#include <dirent.h>
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
-#include <sys/sysmacros.h>
 #include <termios.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <vector>
 
+#include "config/files.hpp"
 #include "khepera/asio_stream.hpp"
 
 namespace coverd::khepera {
@@ -70,7 +67,7 @@ bool configure_tty(int fd, int baud) {
 }
 
 std::string with_holders(const std::string& path) {
-  const std::string holders = describe_holders(path);
+  const std::string holders = files::describe_holders(path);
   return holders.empty() ? path + " is in use by another process"
                          : path + " is in use by " + holders;
 }
@@ -169,86 +166,6 @@ void SerialLink::close() {
 
 std::string SerialLink::describe() const {
   return path_ + " (" + std::to_string(baud_) + " 8N2)";
-}
-
-namespace {
-
-std::string process_name(const std::string& pid) {
-  std::ifstream comm("/proc/" + pid + "/comm");
-  std::string command;
-  std::getline(comm, command);
-  return "pid " + pid + " (" + command + ")";
-}
-
-// The processes with a flock on the file `st` describes, from /proc/locks, whose lines read
-// "1: FLOCK  ADVISORY  WRITE 2166 00:1a:3 0 EOF" (the device's major and minor in hex).
-std::vector<std::string> flock_holders(const struct stat& st) {
-  std::vector<std::string> pids;
-  std::ifstream locks("/proc/locks");
-  std::string line;
-  while (std::getline(locks, line)) {
-    std::istringstream in(line);
-    std::string index, kind, mode, access, pid, where;
-    if (!(in >> index >> kind)) continue;
-    if (kind == "->") continue;  // a process waiting for the lock, not holding it
-    if (!(in >> mode >> access >> pid >> where) || kind != "FLOCK") continue;
-    unsigned major = 0, minor = 0;
-    unsigned long inode = 0;
-    if (std::sscanf(where.c_str(), "%x:%x:%lu", &major, &minor, &inode) != 3) continue;
-    if (major == ::major(st.st_dev) && minor == ::minor(st.st_dev) && inode == st.st_ino &&
-        pid.find_first_not_of("0123456789") == std::string::npos)
-      pids.push_back(pid);
-  }
-  return pids;
-}
-
-// "pid 812 (minicom), pid 813 (coverd)" for the processes other than this one with a flock on
-// `path`.
-std::string flock_holders_of(const std::string& path, const std::string& self) {
-  std::string found;
-  if (struct stat st{}; ::stat(path.c_str(), &st) == 0) {
-    for (const auto& pid : flock_holders(st)) {
-      if (pid == self) continue;
-      if (!found.empty()) found += ", ";
-      found += process_name(pid);
-    }
-  }
-  return found;
-}
-
-}  // namespace
-
-std::string describe_flock_holders(const std::string& path) {
-  return flock_holders_of(path, std::to_string(::getpid()));
-}
-
-std::string describe_holders(const std::string& path) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  const fs::path target = fs::canonical(path, ec);
-  if (ec) return "";
-  const std::string self = std::to_string(::getpid());
-  // The lock's holder, when there is one: others may hold the device open without it (an
-  // emulator keeps its pty's slave open), and naming them would point at the wrong process.
-  std::string found = flock_holders_of(target.string(), self);
-  if (!found.empty()) return found;
-  const auto add = [&found](const std::string& pid) {
-    if (!found.empty()) found += ", ";
-    found += process_name(pid);
-  };
-  for (const auto& proc : fs::directory_iterator("/proc", ec)) {
-    const std::string name = proc.path().filename();
-    if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
-    if (name == self) continue;
-    std::error_code fd_ec;
-    for (const auto& fd : fs::directory_iterator(proc.path() / "fd", fd_ec)) {
-      std::error_code link_ec;
-      if (fs::read_symlink(fd.path(), link_ec) != target) continue;
-      add(name);
-      break;
-    }
-  }
-  return found;
 }
 
 namespace {

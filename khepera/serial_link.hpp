@@ -54,14 +54,6 @@ class SerialOpener final : public LinkOpener {
   int baud_;
 };
 
-// Who holds `path`, as "pid 812 (minicom)", or "" when no other process is found: the holder
-// of a flock on it (/proc/locks), else every process with it open (/proc/<pid>/fd, which needs
-// permission to read other users' fd tables).
-std::string describe_holders(const std::string& path);
-// Who holds a flock on `path` (a file, a device or a folder), as "pid 812 (coverd)", from
-// /proc/locks; "" when no other process does.
-std::string describe_flock_holders(const std::string& path);
-
 // An in-memory link for unit tests: one end of a socketpair. The other end is returned as a
 // raw stream the test writes replies to and reads commands from.
 struct MemoryLinkPair {

@@ -51,8 +51,8 @@ bool Notifier::send(std::string_view message) const {
   return n == static_cast<ssize_t>(message.size());
 }
 
-std::vector<emu::UniqueFd> listen_fds() {
-  std::vector<emu::UniqueFd> fds;
+std::vector<files::UniqueFd> listen_fds() {
+  std::vector<files::UniqueFd> fds;
   const auto pid = env_number("LISTEN_PID");
   const auto count = env_number("LISTEN_FDS");
   ::unsetenv("LISTEN_PID");

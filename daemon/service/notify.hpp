@@ -10,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include "emulator/pty.hpp"
+#include "config/files.hpp"
 
 namespace coverd::daemon {
 
@@ -27,13 +27,13 @@ class Notifier {
   std::optional<std::chrono::microseconds> watchdog_interval() const { return watchdog_; }
 
  private:
-  emu::UniqueFd fd_;
+  files::UniqueFd fd_;
   std::string address_;
   std::optional<std::chrono::microseconds> watchdog_;
 };
 
 // The descriptors systemd handed over (sd_listen_fds with unset_environment): each marked
 // close-on-exec, the variables removed. Empty when there are none or they are not for us.
-std::vector<emu::UniqueFd> listen_fds();
+std::vector<files::UniqueFd> listen_fds();
 
 }  // namespace coverd::daemon

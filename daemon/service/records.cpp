@@ -13,7 +13,6 @@
 #include <sstream>
 
 #include "daemon/service/json_rpc.hpp"
-#include "khepera/serial_link.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -21,20 +20,11 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+// A run's files are the lab's own: not for every user on the machine.
+constexpr mode_t kRecordMode = 0640;
+
 std::error_code last_error() {
   return {errno, std::system_category()};
-}
-
-std::error_code write_all(int fd, std::string_view bytes) {
-  while (!bytes.empty()) {
-    const ssize_t n = ::write(fd, bytes.data(), bytes.size());
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return last_error();
-    }
-    bytes.remove_prefix(static_cast<std::size_t>(n));
-  }
-  return {};
 }
 
 std::string utc_stamp() {
@@ -87,7 +77,7 @@ std::string utc_timestamp() {
 }
 
 std::error_code JsonLines::open(const fs::path& path) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0640);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, kRecordMode);
   if (fd < 0) return last_error();
   fd_.reset(fd);
   struct stat st {};
@@ -102,31 +92,13 @@ std::error_code JsonLines::append(const json& record) {
 std::error_code JsonLines::append_line(std::string line) {
   if (!fd_) return std::make_error_code(std::errc::bad_file_descriptor);
   line += '\n';
-  if (auto ec = write_all(fd_.get(), line)) {
+  if (auto ec = files::write_all(fd_.get(), line)) {
     // A full disk or RLIMIT_FSIZE (EFBIG) can take part of the line first: take it back.
     // Shrinking needs no space and is allowed over the size limit.
     [[maybe_unused]] const int cut = ::ftruncate(fd_.get(), size_);
     return ec;
   }
   size_ += static_cast<off_t>(line.size());
-  return {};
-}
-
-std::error_code write_file_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  emu::UniqueFd fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640));
-  if (!fd) return last_error();
-  // A half-written temporary must not outlive a failure (ENOSPC, EFBIG, EIO on fsync).
-  auto fail = [&tmp](std::error_code ec) {
-    ::unlink(tmp.c_str());
-    return ec;
-  };
-  if (auto ec = write_all(fd.get(), text)) return fail(ec);
-  if (::fsync(fd.get()) != 0) return fail(last_error());
-  fd.reset();
-  if (::rename(tmp.c_str(), path.c_str()) != 0) return fail(last_error());
-  emu::UniqueFd dir(::open(path.parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
-  if (dir) ::fsync(dir.get());
   return {};
 }
 
@@ -139,11 +111,11 @@ std::error_code RunRecords::lock(std::string& detail) {
   }
   // The folder itself is locked: a lock file in it would be one more entry for the scripts
   // that list the runs.
-  emu::UniqueFd fd(::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  files::UniqueFd fd(::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
   if (fd.get() < 0 || ::flock(fd.get(), LOCK_EX | LOCK_NB) != 0) {
     ec = std::error_code(errno, std::generic_category());
     if (ec == std::errc::resource_unavailable_try_again) {
-      const std::string holder = khepera::describe_flock_holders(dir_.string());
+      const std::string holder = files::describe_flock_holders(dir_.string());
       detail = "records.dir " + dir_.string() + " is in use by another coverd daemon" +
                (holder.empty() ? std::string() : " (" + holder + ")");
     } else {
@@ -183,7 +155,8 @@ std::vector<std::string> RunRecords::mark_interrupted() {
       }
     } catch (const json::exception&) {
     }
-    if (!write_file_atomically(summary_path, rpc::dump(s) + "\n")) marked.push_back(id);
+    if (!files::write_file_atomically(summary_path, rpc::dump(s) + "\n", kRecordMode))
+      marked.push_back(id);
   }
   std::sort(marked.begin(), marked.end());
   return marked;
@@ -221,7 +194,8 @@ std::error_code RunRecords::create(const std::string& name, const json& first_su
     fs::remove_all(folder, ignored);
     return error;
   };
-  if ((ec = write_file_atomically(folder / "summary.json", rpc::dump(summary) + "\n")))
+  if ((ec = files::write_file_atomically(folder / "summary.json", rpc::dump(summary) + "\n",
+                                         kRecordMode)))
     return fail(ec, "cannot write " + (folder / "summary.json").string());
   files.dir = folder;
   for (auto [lines, file] :
@@ -235,7 +209,8 @@ std::error_code RunRecords::create(const std::string& name, const json& first_su
 }
 
 std::error_code RunRecords::write_summary(const std::string& id, const json& summary) {
-  return write_file_atomically(dir_ / id / "summary.json", rpc::dump(summary) + "\n");
+  return files::write_file_atomically(dir_ / id / "summary.json", rpc::dump(summary) + "\n",
+                                      kRecordMode);
 }
 
 std::vector<json> RunRecords::list() const {

@@ -22,7 +22,7 @@
 #include <system_error>
 #include <vector>
 
-#include "emulator/pty.hpp"
+#include "config/files.hpp"
 
 namespace coverd::daemon {
 
@@ -39,16 +39,12 @@ class JsonLines {
   explicit operator bool() const { return static_cast<bool>(fd_); }
 
  private:
-  emu::UniqueFd fd_;
+  files::UniqueFd fd_;
   off_t size_ = 0;  // bytes of whole lines
 };
 
 // The time now in UTC, as "2026-12-15T12:54:01Z".
 std::string utc_timestamp();
-
-// Writes `text` to `path` atomically: a temporary beside it, fsync, rename, fsync of the folder.
-// On failure `path` is as it was and the temporary is gone.
-std::error_code write_file_atomically(const std::filesystem::path& path, const std::string& text);
 
 // The run's files, open while it runs.
 struct RunFiles {
@@ -90,7 +86,7 @@ class RunRecords {
 
  private:
   std::filesystem::path dir_;
-  emu::UniqueFd lock_;
+  files::UniqueFd lock_;
 };
 
 }  // namespace coverd::daemon

@@ -1,5 +1,5 @@
 coverd_test(test_config SINGLE_THREADED
-  SOURCES test_json_reader.cpp test_world.cpp test_random_world.cpp test_config.cpp test_input_corpus.cpp
+  SOURCES test_json_reader.cpp test_world.cpp test_random_world.cpp test_config.cpp test_input_corpus.cpp test_files.cpp
           ${PROJECT_SOURCE_DIR}/tests/fuzz/config_fuzz_body.cpp
           ${PROJECT_SOURCE_DIR}/tests/fuzz/world_fuzz_body.cpp
   DEPS coverd_config)

@@ -138,17 +138,6 @@ TEST(PeerAccess, ReadsTheCredentialsOfASocketPair) {
   ::close(fds[1]);
 }
 
-TEST(Records, SummaryIsWrittenAtomically) {
-  TempDir dir;
-  const fs::path file = dir.path / "summary.json";
-  ASSERT_FALSE(write_file_atomically(file, "{\"a\":1}\n"));
-  ASSERT_FALSE(write_file_atomically(file, "{\"a\":2}\n"));
-  std::ifstream in(file);
-  EXPECT_EQ(json::parse(in)["a"], 2);
-  EXPECT_FALSE(fs::exists(dir.path / "summary.json.tmp"));
-  EXPECT_TRUE(write_file_atomically(dir.path / "missing" / "summary.json", "{}"));
-}
-
 TEST(Records, CreateAppendAndMarkInterrupted) {
   TempDir dir;
   RunRecords records(dir.path / "runs");
@@ -196,19 +185,6 @@ TEST(Records, AFolderThatCannotBeMadeIsAnErrorValue) {
   EXPECT_NE(detail.find("runs"), std::string::npos) << detail;
   EXPECT_TRUE(records.list().empty());
   EXPECT_TRUE(records.mark_interrupted().empty());
-}
-
-TEST(Records, AFailedSummaryWriteKeepsTheOldOneAndLeavesNoTemporary) {
-  TempDir dir;
-  const fs::path file = dir.path / "summary.json";
-  ASSERT_FALSE(write_file_atomically(file, "{\"state\":\"running\"}\n"));
-  // The temporary lands on a full disk: ENOSPC on write.
-  fs::create_symlink("/dev/full", dir.path / "summary.json.tmp");
-  const auto ec = write_file_atomically(file, "{\"state\":\"finished\"}\n");
-  EXPECT_EQ(ec, std::errc::no_space_on_device) << ec.message();
-  std::ifstream in(file);
-  EXPECT_EQ(json::parse(in)["state"], "running");
-  EXPECT_FALSE(fs::exists(fs::symlink_status(dir.path / "summary.json.tmp")));
 }
 
 TEST(Records, ALineThatDoesNotFitIsTakenBackWhole) {

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "config/files.hpp"
 #include "emulator/pty.hpp"
 
 namespace coverd::khepera {
@@ -156,7 +157,7 @@ TEST(SerialLink, HolderScanFindsThisProcessForItsOwnFile) {
   const auto path = std::filesystem::temp_directory_path() / "coverd-holder";
   std::ofstream(path) << "x";
   // describe_holders skips the calling process; a file only we hold has no other holder.
-  EXPECT_EQ(describe_holders(path), "");
+  EXPECT_EQ(files::describe_holders(path), "");
   std::filesystem::remove(path);
 }
 
