@@ -213,21 +213,27 @@ std::error_code RunRecords::write_summary(const std::string& id, const json& sum
                                       kRecordMode);
 }
 
+std::vector<std::string> RunRecords::ids() const {
+  std::vector<std::string> ids;
+  std::error_code ec;
+  if (!fs::is_directory(dir_, ec)) return ids;
+  for (const auto& entry : fs::directory_iterator(dir_, ec))
+    if (entry.is_directory()) ids.push_back(entry.path().filename().string());
+  std::sort(ids.begin(), ids.end());
+  return ids;
+}
+
+json RunRecords::summary(const std::string& id) const {
+  const fs::path folder = dir_ / id;
+  auto summary = read_json(folder / "summary.json");
+  if (!summary || !summary->is_object()) summary = json{{"run", id}, {"state", "unknown"}};
+  (*summary)["dir"] = folder.string();
+  return std::move(*summary);
+}
+
 std::vector<json> RunRecords::list() const {
   std::vector<json> runs;
-  std::error_code ec;
-  if (!fs::is_directory(dir_, ec)) return runs;
-  std::vector<fs::path> folders;
-  for (const auto& entry : fs::directory_iterator(dir_, ec))
-    if (entry.is_directory()) folders.push_back(entry.path());
-  std::sort(folders.begin(), folders.end());
-  for (const auto& folder : folders) {
-    auto summary = read_json(folder / "summary.json");
-    if (!summary || !summary->is_object())
-      summary = json{{"run", folder.filename().string()}, {"state", "unknown"}};
-    (*summary)["dir"] = folder.string();
-    runs.push_back(std::move(*summary));
-  }
+  for (const auto& id : ids()) runs.push_back(summary(id));
   return runs;
 }
 

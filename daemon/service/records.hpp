@@ -80,8 +80,12 @@ class RunRecords {
   // summary.json of run `id`, atomically.
   std::error_code write_summary(const std::string& id, const nlohmann::json& summary);
 
-  // Every run's summary, oldest first (folders without a readable summary are listed with
-  // state "unknown").
+  // The runs' ids (their folders' names), oldest first; nothing is read from them.
+  std::vector<std::string> ids() const;
+  // Run `id`'s summary with its folder as "dir"; without a readable summary, one with state
+  // "unknown".
+  nlohmann::json summary(const std::string& id) const;
+  // Every run's summary, oldest first.
   std::vector<nlohmann::json> list() const;
 
  private:

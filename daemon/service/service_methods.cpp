@@ -219,21 +219,24 @@ void Service::method_runs(const rpc::Request& request, const Responder& respond)
           rpc::make_error(rpc::Code::invalid_params, "\"before\" must be a run id (a string)"));
     before = it->get<std::string>();
   }
-  std::vector<json> all = records_.list();
+  std::vector<std::string> ids = records_.ids();
   if (!before.empty())
-    std::erase_if(all, [&before](const json& r) { return r.value("run", "") >= before; });
-  // The line's limit less room for the envelope and the records dir.
+    std::erase_if(ids, [&before](const std::string& id) { return id >= before; });
+  // Newest first until the line's limit (less room for the envelope and the records dir) is
+  // reached: only the page's summaries are read, and one more that did not fit.
   const std::size_t budget = rpc::kMaxLineBytes - 1024 - records_.dir().string().size();
-  std::size_t used = 0, first = all.size();
+  std::size_t used = 0, first = ids.size();
+  std::vector<json> page;
   while (first > 0) {
-    const std::size_t size = rpc::dump(all[first - 1]).size() + 1;
-    if (used + size > budget) break;
+    json run = records_.summary(ids[first - 1]);
+    const std::size_t size = rpc::dump(run).size() + 1;
+    if (used + size > budget && !page.empty()) break;  // one run a reply, whatever its size
     used += size;
+    page.push_back(std::move(run));
     --first;
   }
-  if (first == all.size() && !all.empty()) --first;  // one run a reply, whatever its size
   json runs = json::array();
-  for (std::size_t i = first; i < all.size(); ++i) runs.push_back(std::move(all[i]));
+  for (auto it = page.rbegin(); it != page.rend(); ++it) runs.push_back(std::move(*it));
   json result = {{"runs", runs}, {"records_dir", records_.dir().string()}, {"more", first > 0}};
   if (first > 0) result["next_before"] = runs.front()["run"];
   respond.result(result);
