@@ -51,9 +51,8 @@ TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWit
   ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"metrics", "run", "link"}}})), 0);
   wait_serial_up(client);
   const auto t0 = Clock::now();
-  const json started = client.call("start");
-  ASSERT_EQ(error_code(started), 0) << started.dump();
-  const std::string run_id = started["result"]["run"];
+  const std::string run_id = start_run(client);
+  ASSERT_FALSE(run_id.empty());
 
   std::vector<CameraEvent> events;
   std::optional<double> down_at, recreated_at, up_at;

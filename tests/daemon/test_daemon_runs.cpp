@@ -140,9 +140,8 @@ TEST(DaemonRun, SigtermMidRunStopsTheRobotAndWritesTheSummary) {
   ASSERT_TRUE(daemon.running);
   RpcClient client(daemon.socket);
   wait_serial_up(client);
-  const json started = client.call("start");
-  ASSERT_EQ(error_code(started), 0) << started.dump();
-  const std::string run = started["result"]["run"];
+  const std::string run = start_run(client);
+  ASSERT_FALSE(run.empty());
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const auto stopped = daemon.terminate();
   EXPECT_EQ(stopped.code, 0) << stopped.err;
@@ -170,9 +169,8 @@ TEST(DaemonRun, EveryReplayRunStartsWhereTheWorldPutsTheRobot) {
   ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"run"}}})), 0);
   std::vector<std::vector<json>> traces;
   for (int k = 0; k < 2; ++k) {
-    const json started = client.call("start");
-    ASSERT_EQ(error_code(started), 0) << started.dump();
-    const std::string run = started["result"]["run"];
+    const std::string run = start_run(client);
+    ASSERT_FALSE(run.empty());
     std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // into the first strip
     ASSERT_EQ(error_code(client.call("stop")), 0);
     auto end = client.next_event("run", std::chrono::seconds(5));
@@ -206,9 +204,8 @@ TEST(DaemonRun, ALostLinkFailsTheRunWithAReason) {
   ASSERT_TRUE(emu.ready.is_object());
   ASSERT_TRUE(daemon.running);
   client.call("subscribe", {{"topics", {"run", "link"}}});
-  const json started = client.call("start");
-  ASSERT_EQ(error_code(started), 0) << started.dump();
-  const std::string run = started["result"]["run"];
+  const std::string run = start_run(client);
+  ASSERT_FALSE(run.empty());
   ASSERT_TRUE(client.next_event("run", std::chrono::seconds(5)));  // started
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   emu.child.finish(SIGKILL);  // the cable is pulled
@@ -241,9 +238,8 @@ TEST(DaemonRun, AKilledRunIsMarkedInterruptedAtTheNextStart) {
     ASSERT_TRUE(daemon.running);
     RpcClient client(daemon.socket);
     wait_serial_up(client);
-    const json started = client.call("start");
-    ASSERT_EQ(error_code(started), 0) << started.dump();
-    run = started["result"]["run"];
+    run = start_run(client);
+    ASSERT_FALSE(run.empty());
     client.call("subscribe", {{"topics", {"metrics"}}});
     for (int i = 0; i < 5; ++i) ASSERT_TRUE(client.next_event("metrics", std::chrono::seconds(5)));
     daemon.stop(SIGKILL);
@@ -271,9 +267,8 @@ TEST(DaemonRun, ASecondDaemonOnTheSameRecordsRefusesToStartAndLeavesTheLiveRunAl
   ASSERT_TRUE(daemon.running);
   RpcClient client(daemon.socket);
   wait_serial_up(client);
-  const json started = client.call("start");
-  ASSERT_EQ(error_code(started), 0) << started.dump();
-  const std::string run = started["result"]["run"];
+  const std::string run = start_run(client);
+  ASSERT_FALSE(run.empty());
   // Another socket, the same records: only the records can stop it.
   const std::string other = dir / "other.json";
   {

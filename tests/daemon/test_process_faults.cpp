@@ -86,9 +86,8 @@ TEST(ProcessFaults, SighupAndSigquitMidRunStopTheRobotLikeSigterm) {
     auto& [emu, emu_start, daemon, client] = robot;
     ASSERT_TRUE(emu.ready.is_object()) << "khepera-emu did not start";
     ASSERT_TRUE(daemon.running);
-    const json started = client.call("start");
-    ASSERT_EQ(error_code(started), 0) << started.dump();
-    const std::string run = started["result"]["run"];
+    const std::string run = start_run(client);
+    ASSERT_FALSE(run.empty());
     std::this_thread::sleep_for(std::chrono::milliseconds(1000));
     const auto [t_term, code, err, exit_ms] = daemon.terminate(signal);
     EXPECT_EQ(code, 0) << "signal " << signal << ": " << err;
@@ -105,9 +104,8 @@ TEST(ProcessFaults, SigtermWithTheRobotUnpluggedStillExitsZeroWithin2s) {
   auto& [emu, emu_start, daemon, client] = robot;
   ASSERT_TRUE(emu.ready.is_object());
   ASSERT_TRUE(daemon.running);
-  const json started = client.call("start");
-  ASSERT_EQ(error_code(started), 0) << started.dump();
-  const std::string run = started["result"]["run"];
+  const std::string run = start_run(client);
+  ASSERT_FALSE(run.empty());
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   emu.child.finish(SIGKILL);  // the cable is pulled: the daemon retries the link
   emu.child.pid = -1;

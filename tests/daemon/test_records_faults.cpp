@@ -111,9 +111,8 @@ TEST(RecordsFaults, WritesFailingMidRunAreReportedAndTheRunGoesOn) {
   RpcClient client(daemon.socket);
   wait_serial_up(client);
   client.call("subscribe", {{"topics", {"metrics", "run"}}});
-  const json started = client.call("start");
-  ASSERT_EQ(error_code(started), 0) << started.dump();
-  const std::string run = started["result"]["run"];
+  const std::string run = start_run(client);
+  ASSERT_FALSE(run.empty());
   const fs::path folder = dir.path / "runs" / run;
   // coverctl tail shows the error events too, and goes on to the run's end. Its output is
   // read as it comes, so that it never waits on a full pipe.
@@ -195,9 +194,8 @@ TEST(RecordsFaults, ASummaryThatCannotBeWrittenIsNeverLeftLookingComplete) {
     RpcClient client(daemon.socket);
     wait_serial_up(client);
     client.call("subscribe", {{"topics", {"run"}}});
-    const json started = client.call("start");
-    ASSERT_EQ(error_code(started), 0) << started.dump();
-    run = started["result"]["run"];
+    run = start_run(client);
+    ASSERT_FALSE(run.empty());
     std::optional<json> summary_error;
     const auto t0 = Clock::now();
     while (!summary_error && Clock::now() - t0 < std::chrono::seconds(60)) {
@@ -233,9 +231,8 @@ TEST(RecordsFaults, AMapThatCannotBeWrittenIsAnErrorEvent) {
   RpcClient client(daemon.socket);
   wait_serial_up(client);
   client.call("subscribe", {{"topics", {"run"}}});
-  const json started = client.call("start");
-  ASSERT_EQ(error_code(started), 0) << started.dump();
-  const std::string run = started["result"]["run"];
+  const std::string run = start_run(client);
+  ASSERT_FALSE(run.empty());
   const fs::path map = dir.path / "runs" / run / "map.png";
   fs::create_directories(map / "in-the-way");  // a folder where the map should go
   EXPECT_EQ(error_code(client.call("stop")), 0);
@@ -273,9 +270,8 @@ TEST(RecordsFaults, TheRunsEndIsAnnouncedOnceItsRecordIsComplete) {
   RpcClient client(daemon.socket);
   wait_serial_up(client);
   for (int i = 0; i < 3; ++i) {
-    const json started = client.call("start");
-    ASSERT_EQ(error_code(started), 0) << started.dump();
-    const std::string run = started["result"]["run"];
+    const std::string run = start_run(client);
+    ASSERT_FALSE(run.empty());
     const fs::path folder = dir.path / "runs" / run;
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     ASSERT_EQ(error_code(client.call("stop")), 0);
