@@ -77,7 +77,7 @@ class Browser {
       const auto message = page_->receive(timeout);
       if (!message) return nullptr;
       const json m = json::parse(*message, nullptr, false);
-      if (m.value("id", -1) != id) continue;
+      if (!m.is_object() || m.value("id", -1) != id) continue;
       if (m.contains("error")) ADD_FAILURE() << method << ": " << m["error"].dump();
       return m.value("result", json());
     }
@@ -87,8 +87,15 @@ class Browser {
   // A JavaScript expression's value in the page.
   json eval(const std::string& expression) {
     const json r = call("Runtime.evaluate", {{"expression", expression}, {"returnByValue", true}});
-    if (r.is_null() || r.contains("exceptionDetails")) return nullptr;
-    return r["result"].value("value", json());
+    if (!r.is_object() || r.contains("exceptionDetails")) return nullptr;
+    const json result = r.value("result", json());
+    return result.is_object() ? result.value("value", json()) : json();
+  }
+
+  // A numeric expression's value; NaN (which every comparison fails) when it is not a number.
+  double eval_number(const std::string& expression) {
+    const json v = eval(expression);
+    return v.is_number() ? v.get<double>() : std::nan("");
   }
 
   // Polls `expression` until it is true; false after `limit`.
@@ -149,8 +156,11 @@ DaemonSetup dashboard_setup(int port) {
 
 double daemon_c(const std::string& socket) {
   RpcClient c(socket);
-  const json m = c.call("status")["result"]["metrics"];
-  return m.is_object() && m["C"].is_number() ? m["C"].get<double>() : -1.0;
+  // Read without operator[] on a const json: a key missing there is an assertion, not a null.
+  const json status = c.call("status");
+  const json m = status.is_object() ? status.value("/result/metrics"_json_pointer, json()) : json();
+  const json value = m.is_object() ? m.value("C", json()) : json();
+  return value.is_number() ? value.get<double>() : -1.0;
 }
 
 TEST(Dashboard, InChromiumFillsInControlsRunsAndReconnects) {
@@ -188,15 +198,14 @@ TEST(Dashboard, InChromiumFillsInControlsRunsAndReconnects) {
   EXPECT_GT(daemon_c(daemon->socket), -1.0);
   // The camera's map exists once a run has begun.
   ASSERT_TRUE(browser.wait_for("window.coverd.maps >= 1", 10s));
-  const double c_before = browser.eval("window.coverd.lastC").get<double>();
+  const double c_before = browser.eval_number("window.coverd.lastC");
   const cv::Mat before = browser.shot("#map", dir / "map-before.png");
   ASSERT_FALSE(before.empty());
 
   // C rises on the page as in the daemon, and the map fills in.
   ASSERT_TRUE(browser.wait_for("window.coverd.lastC >= 15", 60s))
       << "C on the page: " << browser.eval("window.coverd.lastC");
-  const double page_c =
-      std::stod(browser.eval("document.getElementById('C').textContent").get<std::string>());
+  const double page_c = browser.eval_number("parseFloat(document.getElementById('C').textContent)");
   EXPECT_GE(page_c, 15.0);
   EXPECT_LE(page_c, daemon_c(daemon->socket) + 0.05);  // the page shows what the daemon had
   ASSERT_TRUE(browser.wait_for("window.coverd.maps >= 4", 10s));
@@ -211,14 +220,14 @@ TEST(Dashboard, InChromiumFillsInControlsRunsAndReconnects) {
   browser.shot("body", COVERD_BINARY_DIR "/dashboard.png");
 
   // The daemon restarts: the page says so, then comes back by itself, idle.
-  const double events_before = browser.eval("window.coverd.connects").get<double>();
+  const double events_before = browser.eval_number("window.coverd.connects");
   EXPECT_EQ(daemon->stop(SIGTERM), 0);
   daemon.reset();
   EXPECT_TRUE(browser.wait_for("document.body.dataset.connection === 'down'", 10s));
   daemon = std::make_unique<Daemon>(config, dir / "control.sock");
   ASSERT_TRUE(daemon->running);
   ASSERT_TRUE(browser.wait_for("document.body.dataset.connection === 'live'", 15s));
-  EXPECT_GT(browser.eval("window.coverd.connects").get<double>(), events_before);
+  EXPECT_GT(browser.eval_number("window.coverd.connects"), events_before);
   EXPECT_TRUE(browser.wait_for("document.body.dataset.runState === 'idle'", 5s))
       << browser.eval("document.body.dataset.runState");
   {
