@@ -49,20 +49,27 @@ std::string title(const MapAreas& a) {
 
 }  // namespace
 
-cv::Mat map_image(const CoverageMap& map) {
+cv::Mat map_image(const CoverageMap& map, int shrink) {
   const cv::Mat& covered = map.covered();
   const cv::Mat& obstacles = map.obstacles();
-  const std::string heading = title(map.areas());
-  const int width = std::max(covered.cols, text_width(heading, 0.45) + 2 * kMargin);
-  cv::Mat image(covered.rows + kCaptionPx, width, CV_8UC3, kBackground);
+  cv::Mat colours(covered.size(), CV_8UC3);
   for (int r = 0; r < covered.rows; ++r) {
     const auto* c = covered.ptr<std::uint8_t>(r);
     const auto* o = obstacles.ptr<std::uint8_t>(r);
-    auto* out = image.ptr<cv::Vec3b>(r);
+    auto* out = colours.ptr<cv::Vec3b>(r);
     for (int x = 0; x < covered.cols; ++x)
       out[x] = o[x] ? kObstacleColour : c[x] ? kCoveredColour : kMissedColour;
   }
-  const int top = covered.rows;
+  if (shrink > 1) {
+    // Nearest: every pixel stays one of the three colours.
+    const cv::Size small(std::max(1, covered.cols / shrink), std::max(1, covered.rows / shrink));
+    cv::resize(colours, colours, small, 0, 0, cv::INTER_NEAREST);
+  }
+  const std::string heading = title(map.areas());
+  const int width = std::max(colours.cols, text_width(heading, 0.45) + 2 * kMargin);
+  cv::Mat image(colours.rows + kCaptionPx, width, CV_8UC3, kBackground);
+  colours.copyTo(image(cv::Rect(0, 0, colours.cols, colours.rows)));
+  const int top = colours.rows;
   cv::putText(image, heading, {kMargin, top + 20}, kFont, 0.45, kText, 1, cv::LINE_AA);
   int x = kMargin;
   for (const auto& e : kLegend) {
@@ -76,11 +83,30 @@ cv::Mat map_image(const CoverageMap& map) {
   return image;
 }
 
-std::vector<std::uint8_t> map_png(const CoverageMap& map) {
+std::vector<std::uint8_t> map_png(const CoverageMap& map, int shrink) {
   std::vector<std::uint8_t> bytes;
-  if (!cv::imencode(".png", map_image(map), bytes))
+  if (!cv::imencode(".png", map_image(map, shrink), bytes))
     throw std::runtime_error("cannot encode the coverage map as PNG");
   return bytes;
+}
+
+std::vector<std::uint8_t> map_png_within(const CoverageMap& map, std::size_t max_bytes,
+                                         int& shrink) {
+  const int side = std::max(map.covered().cols, map.covered().rows);
+  for (shrink = 1;;) {
+    auto bytes = map_png(map, shrink);
+    if (bytes.size() <= max_bytes) return bytes;
+    // A map's PNG grows about as its side does (its rows are long runs of one colour): jump to
+    // the shrink that should fit rather than encode every one on the way.
+    const int next = std::max<int>(
+        shrink + 1, static_cast<int>(std::ceil(shrink * static_cast<double>(bytes.size()) /
+                                               static_cast<double>(max_bytes))));
+    if (side / next < kMinShrunkSidePx)
+      throw std::runtime_error("the coverage map's PNG does not fit in " +
+                               std::to_string(max_bytes) + " bytes even at " +
+                               std::to_string(side / shrink) + " pixels a side");
+    shrink = next;
+  }
 }
 
 void write_map_png(const CoverageMap& map, const std::string& file) {

@@ -20,10 +20,18 @@ inline const cv::Vec3b kMissedColour{150, 230, 245};  // pale yellow
 // Height of the caption strip, pixels; the image is max(map_w, legend) x (map_h + this).
 inline constexpr int kCaptionPx = 56;
 
-// The false-colour image (CV_8UC3). Obstacle wins over covered.
-cv::Mat map_image(const CoverageMap& map);
+// The false-colour image (CV_8UC3). Obstacle wins over covered. With `shrink` > 1 the map is
+// that many times smaller on each side (each pixel one of the map's); the caption's figures are
+// the whole map's.
+cv::Mat map_image(const CoverageMap& map, int shrink = 1);
 // map_image() as PNG bytes.
-std::vector<std::uint8_t> map_png(const CoverageMap& map);
+std::vector<std::uint8_t> map_png(const CoverageMap& map, int shrink = 1);
+// map_png() at shrink 1 if it fits in `max_bytes` (for a reply of bounded size), else at a
+// shrink large enough to fit, which it sets in `shrink`. Throws std::runtime_error when even a map
+// of kMinShrunkSidePx a side would not fit.
+inline constexpr int kMinShrunkSidePx = 64;
+std::vector<std::uint8_t> map_png_within(const CoverageMap& map, std::size_t max_bytes,
+                                         int& shrink);
 // Writes map_image() to `file` (format from its extension). Throws std::runtime_error naming the
 // file when it cannot be encoded or written.
 void write_map_png(const CoverageMap& map, const std::string& file);

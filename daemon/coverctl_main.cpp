@@ -274,7 +274,11 @@ int cmd_map(Client& c, const std::string& out) {
   file.write(reinterpret_cast<const char*>(png->data()), static_cast<std::streamsize>(png->size()));
   if (!file.flush())
     throw Failure{kDaemonError, "cannot write " + out + ": " + std::strerror(errno)};
-  std::cout << "wrote " << out << " (" << png->size() << " bytes)\n";
+  std::cout << "wrote " << out << " (" << png->size() << " bytes";
+  if (const int shrink = r.value("shrink", 1); shrink > 1)
+    std::cout << "; the map shrunk " << shrink
+              << " times on each side to fit the socket's line: the run's map.png has it whole";
+  std::cout << ")\n";
   return kOk;
 }
 

@@ -136,8 +136,8 @@ void CameraFeed::capture_reference(Done done) {
   push({Op::reference, std::move(done), nullptr, {}});
 }
 
-void CameraFeed::map_png(PngDone done) {
-  push({Op::png, nullptr, std::move(done), {}});
+void CameraFeed::map_png(std::size_t max_bytes, PngDone done) {
+  push({Op::png, nullptr, std::move(done), {}, max_bytes});
 }
 
 bool CameraFeed::behind() const {
@@ -366,17 +366,18 @@ void CameraFeed::execute(Command& c) {
     case Op::png: {
       std::vector<unsigned char> png;
       std::string why;
+      int shrink = 1;
       if (!map_) {
         why = "no run has started since the daemon started";
       } else {
         try {
-          png = camera::map_png(*map_);
+          png = camera::map_png_within(*map_, c.max_bytes, shrink);
         } catch (const std::exception& e) {
           why = e.what();
         }
       }
-      post([done = std::move(c.png_done), why, png = std::move(png)]() mutable {
-        done(why.empty() ? std::error_code{} : unavailable(), why, std::move(png));
+      post([done = std::move(c.png_done), why, png = std::move(png), shrink]() mutable {
+        done(why.empty() ? std::error_code{} : unavailable(), why, std::move(png), shrink);
       });
       return;
     }

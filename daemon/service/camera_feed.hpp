@@ -62,7 +62,7 @@ class CameraFeed final : public CoverageFeed {
   void begin_run(Done done) override;
   void end_run(std::string map_path, Done done) override;
   void capture_reference(Done done) override;
-  void map_png(PngDone done) override;
+  void map_png(std::size_t max_bytes, PngDone done) override;
   bool behind() const override;
 
  private:
@@ -72,6 +72,7 @@ class CameraFeed final : public CoverageFeed {
     Done done;
     PngDone png_done;
     std::string path;
+    std::size_t max_bytes = 0;  // Op::png
   };
 
   void push(Command c);

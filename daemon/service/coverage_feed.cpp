@@ -14,8 +14,8 @@ void NoCameraFeed::capture_reference(Done done) {
   done(std::make_error_code(std::errc::no_such_device), why_);
 }
 
-void NoCameraFeed::map_png(PngDone done) {
-  done(std::make_error_code(std::errc::no_such_device), why_, {});
+void NoCameraFeed::map_png(std::size_t, PngDone done) {
+  done(std::make_error_code(std::errc::no_such_device), why_, {}, 1);
 }
 
 }  // namespace coverd::daemon

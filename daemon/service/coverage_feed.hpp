@@ -42,8 +42,9 @@ struct FeedEvents {
 class CoverageFeed {
  public:
   using Done = std::function<void(std::error_code, const std::string& message)>;
-  using PngDone =
-      std::function<void(std::error_code, const std::string& message, std::vector<unsigned char>)>;
+  // The PNG, and by how much the map was shrunk on each side to fit (1: whole).
+  using PngDone = std::function<void(std::error_code, const std::string& message,
+                                     std::vector<unsigned char>, int shrink)>;
 
   virtual ~CoverageFeed() = default;
   // Replay mode: the emulator's true position, for a rendered camera. Before start().
@@ -65,8 +66,9 @@ class CoverageFeed {
   virtual void end_run(std::string map_path, Done done) = 0;
   // Capture a new reference frame (no run active).
   virtual void capture_reference(Done done) = 0;
-  // The current false-colour map as PNG bytes.
-  virtual void map_png(PngDone done) = 0;
+  // The current false-colour map as PNG bytes, at most `max_bytes` of them: a map whose PNG
+  // would be larger is shrunk (camera::map_png_within).
+  virtual void map_png(std::size_t max_bytes, PngDone done) = 0;
   // Replay mode's rendered camera, during a run: whether its map lags the robot's true time by
   // more than two frames (any thread). A lockstep run waits for it to catch up.
   virtual bool behind() const { return false; }
@@ -85,7 +87,7 @@ class NoCameraFeed final : public CoverageFeed {
   void begin_run(Done done) override { done({}, ""); }
   void end_run(std::string map_path, Done done) override;
   void capture_reference(Done done) override;
-  void map_png(PngDone done) override;
+  void map_png(std::size_t max_bytes, PngDone done) override;
 
  private:
   bool configured_;

@@ -379,6 +379,8 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
       if (!a.error) png = base64_decode(a.result.value("png_base64", std::string()));
       if (png) {
         text(res, std::string(png->begin(), png->end()), "image/png");
+        // As the socket's map: shrunk when its PNG would not fit a line. The page scales by it.
+        res.set("X-Coverd-Shrink", std::to_string(a.result.value("shrink", 1)));
       } else {
         res.result(http::status::service_unavailable);
         text(res, (a.error ? a.error->message : std::string("no map")) + "\n");

@@ -16,7 +16,8 @@ inline constexpr int kMaxDepth = 32;                     // nesting of arrays an
 inline constexpr int kProtoMajor = 1;
 // Minor 1: the error event, the graph and dashboard methods, status keys arena, robot, map, http.
 // Minor 2: runs in pages that fit a line (param before; result keys more, next_before).
-inline constexpr int kProtoMinor = 2;
+// Minor 3: a map that fits a line (result key shrink).
+inline constexpr int kProtoMinor = 3;
 
 // The JSON-RPC codes of PRODUCT.md.
 enum class Code : int {

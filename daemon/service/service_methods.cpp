@@ -186,14 +186,17 @@ void Service::method_stop(const PeerCredentials& peer, const Responder& respond)
   }
 }
 
+// The map fits one reply line: its PNG, as base64 (4 characters for 3 bytes), within the line
+// less room for the envelope. A larger map comes shrunk; "shrink" says by how much.
 void Service::method_map(const Responder& respond) {
-  feed_->map_png(
-      [respond](std::error_code ec, const std::string& message, std::vector<unsigned char> png) {
-        if (ec)
-          return respond.error(
-              rpc::make_error(rpc::Code::device_unavailable, "no coverage map: " + message));
-        respond.result({{"png_base64", base64_encode(png)}});
-      });
+  const std::size_t max_png = (rpc::kMaxLineBytes - 256) / 4 * 3;
+  feed_->map_png(max_png, [respond](std::error_code ec, const std::string& message,
+                                    std::vector<unsigned char> png, int shrink) {
+    if (ec)
+      return respond.error(
+          rpc::make_error(rpc::Code::device_unavailable, "no coverage map: " + message));
+    respond.result({{"png_base64", base64_encode(png)}, {"shrink", shrink}});
+  });
 }
 
 void Service::method_reference(const PeerCredentials& peer, const Responder& respond) {

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -196,6 +197,41 @@ TEST(MapImage, ThreeColoursAndACaption) {
   ASSERT_GT(png.size(), 8u);
   EXPECT_EQ(png[1], 'P');
   EXPECT_THROW(write_map_png(map, "/nonexistent/dir/map.png"), std::runtime_error);
+}
+
+// A map's PNG bounded for a reply line: shrunk until it fits, still in the three colours, with
+// the whole map's figures in the caption.
+TEST(MapImage, APngOverItsBudgetComesShrunkInTheSameColours) {
+  RenderSettings rs;
+  rs.corners = default_corners();
+  Renderer renderer(config::paper_tray(), rs);
+  MapSettings s;
+  s.corners = rs.corners;
+  s.map_w = s.map_h = 1024;
+  CoverageMap map(s, renderer.reference());
+  for (int k = 0; k < 60; ++k)  // a scatter of visits: many colour runs a row
+    map.add_frame(renderer.frame(0.05 + 0.011 * k, 0.05 + 0.4 * ((k * 7) % 11) / 11.0));
+  const auto whole = map_png(map);
+  int shrink = 0;
+  const auto fits = map_png_within(map, whole.size() + 1, shrink);
+  EXPECT_EQ(shrink, 1);
+  EXPECT_EQ(fits, whole);
+  // The caption (its anti-aliased text) is some 14 kB of any size: a budget of two thirds.
+  const std::size_t budget = whole.size() * 2 / 3;
+  const auto small = map_png_within(map, budget, shrink);
+  EXPECT_GT(shrink, 1);
+  EXPECT_LE(small.size(), budget);
+  const cv::Mat image = cv::imdecode(small, cv::IMREAD_COLOR);
+  ASSERT_FALSE(image.empty());
+  EXPECT_EQ(image.rows, 1024 / shrink + kCaptionPx);
+  for (int r = 0; r < 1024 / shrink; ++r)
+    for (int c = 0; c < 1024 / shrink; ++c) {
+      const auto px = image.at<cv::Vec3b>(r, c);
+      ASSERT_TRUE(px == kCoveredColour || px == kObstacleColour || px == kMissedColour)
+          << "pixel " << r << ", " << c;
+    }
+  EXPECT_EQ(map_image(map, shrink).rows, image.rows);
+  EXPECT_THROW(map_png_within(map, 100, shrink), std::runtime_error);  // no map is that small
 }
 
 }  // namespace

@@ -98,8 +98,10 @@ TEST(CameraFeed, RendersTheTruePoseIntoTheMapAndWritesItsPng) {
 
   std::vector<unsigned char> bytes;
   bool got = false;
-  feed.map_png([&](std::error_code ec, const std::string& why, std::vector<unsigned char> b) {
+  feed.map_png(1 << 20, [&](std::error_code ec, const std::string& why,
+                            std::vector<unsigned char> b, int shrink) {
     EXPECT_FALSE(ec) << why;
+    EXPECT_EQ(shrink, 1);
     bytes = std::move(b);
     got = true;
   });

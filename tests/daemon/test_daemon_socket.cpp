@@ -21,7 +21,7 @@ TEST_F(DaemonSocket, SaysHelloOnConnect) {
   const auto hello = c.next();
   ASSERT_TRUE(hello);
   EXPECT_EQ(*hello, json::parse(R"({"jsonrpc":"2.0","method":"hello","params":{"daemon":"coverd",
-      "version":")" COVERD_VERSION R"(","proto":{"major":1,"minor":2}}})"));
+      "version":")" COVERD_VERSION R"(","proto":{"major":1,"minor":3}}})"));
 }
 
 TEST_F(DaemonSocket, StatusNamesTheStateAndTheLinks) {

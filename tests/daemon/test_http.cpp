@@ -372,6 +372,7 @@ TEST_F(Http, MapIsAPngOnceARunStarted) {
   }
   ASSERT_EQ(r.status, 200) << r.body;
   EXPECT_EQ(r.header("content-type"), "image/png");
+  EXPECT_EQ(r.header("x-coverd-shrink"), "1");  // a 512 x 512 map fits a reply line whole
   ASSERT_GT(r.body.size(), 33u);
   EXPECT_EQ(r.body.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
   auto be32 = [&](std::size_t at) {
