@@ -40,7 +40,8 @@ Service::Service(asio::io_context& io, ServiceOptions options, std::unique_ptr<C
       records_(options_.config.records_dir),
       watchdog_timer_(io),
       status_timer_(io),
-      shutdown_timer_(io) {}
+      shutdown_timer_(io),
+      first_connect_timer_(io) {}
 
 Service::~Service() {
   if (http_) http_->stop();
@@ -153,6 +154,7 @@ void Service::shutdown(std::function<void()> done) {
   on_shutdown_ = std::move(done);
   if (shutting_down_) return;
   shutting_down_ = true;
+  answer_waiting_starts();  // "the daemon is stopping"
   notifier_.send("STOPPING=1\nSTATUS=stopping");
   spdlog::info("stopping{}", run_ ? ": ending run " + run_->id : "");
   if (!loop_) {

@@ -139,6 +139,14 @@ class Service final : public RequestHandler {
   void records_error(const nlohmann::json& run, const std::string& path,
                      const std::string& message);
   void update_status();
+  // A start asked for while the link's first connection attempt is still going waits for it,
+  // up to kFirstConnectWait: a client started with the daemon has nothing to retry on.
+  void start_or_wait(const PeerCredentials& peer, const std::string& name,
+                     const Responder& respond);
+  bool first_connect_pending() const;
+  void poll_first_connect();
+  void answer_waiting_starts();
+  static constexpr std::chrono::milliseconds kFirstConnectWait{3000};
   void watchdog_tick();
   void finish_shutdown();
   std::string state_name() const;
@@ -156,6 +164,14 @@ class Service final : public RequestHandler {
   asio::steady_timer watchdog_timer_;
   asio::steady_timer status_timer_;
   asio::steady_timer shutdown_timer_;
+  asio::steady_timer first_connect_timer_;
+  struct WaitingStart {
+    PeerCredentials peer;
+    std::string name;
+    Responder respond;
+  };
+  std::vector<WaitingStart> waiting_starts_;
+  std::chrono::steady_clock::time_point first_connect_deadline_;
   std::optional<ActiveRun> run_;
   std::map<std::string, EndingRun> ending_;
   std::optional<CoverageAreas> areas_;

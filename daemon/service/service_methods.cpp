@@ -116,10 +116,55 @@ void Service::method_start(const PeerCredentials& peer, const rpc::Request& requ
                                            "\"name\" must be a string of at most 200 bytes"));
     name = it->get<std::string>();
   }
+  start_or_wait(peer, name, respond);
+}
+
+void Service::start_or_wait(const PeerCredentials& peer, const std::string& name,
+                            const Responder& respond) {
+  if (first_connect_pending() || !waiting_starts_.empty()) {
+    if (waiting_starts_.empty()) {
+      first_connect_deadline_ = std::chrono::steady_clock::now() + kFirstConnectWait;
+      poll_first_connect();
+    }
+    waiting_starts_.push_back({peer, name, respond});
+    return;
+  }
   std::string id;
   if (auto error = start_run(name, id)) return respond.error(*error);
   spdlog::info("run {} requested by {}", id, requester(peer));
   respond.result({{"run", id}});
+}
+
+bool Service::first_connect_pending() const {
+  return driver_->state() != khepera::LinkState::up && driver_->last_error().empty() &&
+         !shutting_down_ && !run_;
+}
+
+// The driver says when the link comes up, not when a first attempt fails: look every 50 ms.
+void Service::poll_first_connect() {
+  if (!first_connect_pending() || std::chrono::steady_clock::now() >= first_connect_deadline_)
+    return answer_waiting_starts();
+  first_connect_timer_.expires_after(std::chrono::milliseconds(50));
+  first_connect_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (!ec) poll_first_connect();
+  });
+}
+
+void Service::answer_waiting_starts() {
+  if (waiting_starts_.empty()) return;
+  first_connect_timer_.cancel();
+  // In the order asked: the first may start a run, the others are told one is active.
+  auto waiting = std::move(waiting_starts_);
+  waiting_starts_.clear();
+  for (const auto& w : waiting) {
+    std::string id;
+    if (auto error = start_run(w.name, id)) {
+      w.respond.error(*error);
+      continue;
+    }
+    spdlog::info("run {} requested by {}", id, requester(w.peer));
+    w.respond.result({{"run", id}});
+  }
 }
 
 std::optional<rpc::Error> Service::start_run(const std::string& name, std::string& id) {

@@ -86,6 +86,35 @@ TEST(DaemonRun, AWholeRunFromStartToFinishedStreamsMetrics) {
   EXPECT_EQ(daemon.stop(SIGTERM, &err), 0) << err;
 }
 
+// A client started with the daemon (a script, a unit ordered after it) starts a run at once:
+// the start waits for the link's first connection attempt instead of failing while it goes.
+TEST(DaemonRun, AStartRightAfterTheDaemonStartsWaitsForTheFirstConnection) {
+  TempDir dir;
+  Daemon daemon(write_config(dir, paced_setup()), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  const json started = client.call("start");  // no wait_serial_up
+  EXPECT_EQ(error_code(started), 0) << started.dump();
+  EXPECT_EQ(error_code(client.call("stop")), 0);
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
+// One whose first attempt fails is told why at once, not to try again later.
+TEST(DaemonRun, AStartWhileTheFirstConnectionFailsSaysWhy) {
+  TempDir dir;
+  DaemonSetup setup;
+  setup.device = dir / "no-such-tty";
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  const json started = client.call("start");
+  ASSERT_NE(error_code(started), 0) << started.dump();
+  const std::string message = started["error"]["message"];
+  EXPECT_NE(message.find("no-such-tty"), std::string::npos) << message;
+  EXPECT_EQ(message.find("still connecting"), std::string::npos) << message;
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
 TEST(DaemonRun, StopMidRunCommandsTheRobotToRestAtOnce) {
   TempDir dir;
   RealtimeRobot robot(dir, {"--trace", dir / "trace.jsonl"});
