@@ -93,19 +93,20 @@ std::vector<std::uint8_t> map_png(const CoverageMap& map, int shrink) {
 std::vector<std::uint8_t> map_png_within(const CoverageMap& map, std::size_t max_bytes,
                                          int& shrink) {
   const int side = std::max(map.covered().cols, map.covered().rows);
-  for (shrink = 1;;) {
+  const int most = std::max(1, side / kMinShrunkSidePx);
+  shrink = std::clamp(shrink, 1, most);
+  for (;;) {
     auto bytes = map_png(map, shrink);
     if (bytes.size() <= max_bytes) return bytes;
-    // A map's PNG grows about as its side does (its rows are long runs of one colour): jump to
-    // the shrink that should fit rather than encode every one on the way.
-    const int next = std::max<int>(
-        shrink + 1, static_cast<int>(std::ceil(shrink * static_cast<double>(bytes.size()) /
-                                               static_cast<double>(max_bytes))));
-    if (side / next < kMinShrunkSidePx)
+    if (shrink == most)
       throw std::runtime_error("the coverage map's PNG does not fit in " +
                                std::to_string(max_bytes) + " bytes even at " +
                                std::to_string(side / shrink) + " pixels a side");
-    shrink = next;
+    // A map's PNG shrinks about as its side does (its rows are long runs of one colour): jump to
+    // the shrink that should fit rather than encode every one on the way.
+    const int guess = static_cast<int>(
+        std::ceil(shrink * static_cast<double>(bytes.size()) / static_cast<double>(max_bytes)));
+    shrink = std::min(std::max(shrink + 1, guess), most);
   }
 }
 

@@ -26,9 +26,10 @@ inline constexpr int kCaptionPx = 56;
 cv::Mat map_image(const CoverageMap& map, int shrink = 1);
 // map_image() as PNG bytes.
 std::vector<std::uint8_t> map_png(const CoverageMap& map, int shrink = 1);
-// map_png() at shrink 1 if it fits in `max_bytes` (for a reply of bounded size), else at a
-// shrink large enough to fit, which it sets in `shrink`. Throws std::runtime_error when even a map
-// of kMinShrunkSidePx a side would not fit.
+// map_png() within `max_bytes` (for a reply of bounded size): at `shrink` if it fits there, else
+// at a larger shrink that fits, which it sets in `shrink`. Start from 1 for the whole map, or
+// from the last shrink that fitted (a run's map only grows more detailed) to save encodings.
+// Throws std::runtime_error when even a map of kMinShrunkSidePx a side would not fit.
 inline constexpr int kMinShrunkSidePx = 64;
 std::vector<std::uint8_t> map_png_within(const CoverageMap& map, std::size_t max_bytes,
                                          int& shrink);

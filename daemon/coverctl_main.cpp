@@ -277,7 +277,7 @@ int cmd_map(Client& c, const std::string& out) {
   std::cout << "wrote " << out << " (" << png->size() << " bytes";
   if (const int shrink = r.value("shrink", 1); shrink > 1)
     std::cout << "; the map shrunk " << shrink
-              << " times on each side to fit the socket's line: the run's map.png has it whole";
+              << " times on each side to fit the socket's line; a run's record gets it whole";
   std::cout << ")\n";
   return kOk;
 }

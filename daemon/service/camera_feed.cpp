@@ -320,6 +320,7 @@ void CameraFeed::execute(Command& c) {
     case Op::begin_run: {
       std::string why = begin_map();
       run_active_ = why.empty();
+      map_shrink_ = 1;
       next_sim_t_ = 0.0;
       if (run_active_) post_areas();
       if (c.done)
@@ -366,12 +367,13 @@ void CameraFeed::execute(Command& c) {
     case Op::png: {
       std::vector<unsigned char> png;
       std::string why;
-      int shrink = 1;
+      int shrink = map_shrink_;
       if (!map_) {
         why = "no run has started since the daemon started";
       } else {
         try {
           png = camera::map_png_within(*map_, c.max_bytes, shrink);
+          map_shrink_ = shrink;
         } catch (const std::exception& e) {
           why = e.what();
         }

@@ -115,6 +115,7 @@ class CameraFeed final : public CoverageFeed {
   std::unique_ptr<camera::FrameSource> source_;
   std::unique_ptr<camera::Renderer> renderer_;
   std::unique_ptr<camera::CoverageMap> map_;
+  int map_shrink_ = 1;  // the map reply's last shrink: where this run's next one begins
   cv::Mat captured_reference_;
   cv::Mat frame_;
   bool run_active_ = false;

@@ -134,9 +134,11 @@ std::vector<std::string> RunRecords::mark_interrupted() {
   for (const auto& entry : fs::directory_iterator(dir_, ec)) {
     if (!entry.is_directory()) continue;
     const fs::path summary_path = entry.path() / "summary.json";
-    // Killed while writing a summary: the rename did not happen, summary.json is the old one.
+    // Killed while writing a summary or the map: the rename did not happen, the file is the
+    // old one (or none).
     std::error_code ignored;
-    fs::remove(entry.path() / "summary.json.tmp", ignored);
+    for (const char* tmp : {"summary.json.tmp", "map.png.tmp"})
+      fs::remove(entry.path() / tmp, ignored);
     auto summary = read_json(summary_path);
     if (summary && summary->is_object() && summary->value("state", "") != "running") continue;
     json s = summary && summary->is_object() ? *summary : json::object();
@@ -163,7 +165,7 @@ std::vector<std::string> RunRecords::mark_interrupted() {
 }
 
 std::error_code RunRecords::create(const std::string& name, const json& first_summary,
-                                   bool with_trace, std::string& id, RunFiles& files,
+                                   bool with_trace, std::string& id, RunFiles& run_files,
                                    std::string& detail) {
   std::error_code ec;
   fs::create_directories(dir_, ec);
@@ -189,7 +191,7 @@ std::error_code RunRecords::create(const std::string& name, const json& first_su
   // No half-made record stays behind to be listed (and marked interrupted) later.
   auto fail = [&](std::error_code error, const std::string& what) {
     detail = what + ": " + error.message();
-    files = RunFiles{};
+    run_files = RunFiles{};
     std::error_code ignored;
     fs::remove_all(folder, ignored);
     return error;
@@ -197,11 +199,11 @@ std::error_code RunRecords::create(const std::string& name, const json& first_su
   if ((ec = files::write_file_atomically(folder / "summary.json", rpc::dump(summary) + "\n",
                                          kRecordMode)))
     return fail(ec, "cannot write " + (folder / "summary.json").string());
-  files.dir = folder;
-  for (auto [lines, file] :
-       {std::pair{&files.metrics, "metrics.jsonl"}, std::pair{&files.odometry, "odometry.jsonl"},
-        std::pair{&files.trace, "trace.jsonl"}}) {
-    if (lines == &files.trace && !with_trace) continue;
+  run_files.dir = folder;
+  for (auto [lines, file] : {std::pair{&run_files.metrics, "metrics.jsonl"},
+                             std::pair{&run_files.odometry, "odometry.jsonl"},
+                             std::pair{&run_files.trace, "trace.jsonl"}}) {
+    if (lines == &run_files.trace && !with_trace) continue;
     if ((ec = lines->open(folder / file)))
       return fail(ec, "cannot open " + (folder / file).string());
   }

@@ -7,11 +7,11 @@
 // What a reader may meet: a finished record (any state but "running") is complete and never
 // changes again. A record whose summary still says "running" (or has none) when the daemon
 // starts was cut short: it is marked "interrupted", a torn last line (SIGKILL can cut a write
-// at a page boundary) is cut off and a summary.json.tmp left by a kill is removed, all before
-// the socket accepts. So after a start no JSON Lines file holds a line that does not parse; only
-// while a killed daemon is down can the one record it was writing end in a partial line.
-// A line that fails to be written (disk full, file size limit) is truncated away at once,
-// and the file is written no further: each file is a whole prefix of the run.
+// at a page boundary) is cut off and a summary.json.tmp or map.png.tmp left by a kill is removed,
+// all before the socket accepts. So after a start no JSON Lines file holds a line that does not
+// parse; only while a killed daemon is down can the one record it was writing end in a partial
+// line. A line that fails to be written (disk full, file size limit) is truncated away at once, and
+// the file is written no further: each file is a whole prefix of the run.
 //
 // Expected failures (a full disk, a folder that is not writable) are values, not exceptions.
 // Thread-bound: used by the io_context's thread only.
@@ -68,14 +68,16 @@ class RunRecords {
   std::error_code lock(std::string& detail);
 
   // Marks every record left "running" (or with no summary) as "interrupted"; drops a partial
-  // last line from its JSON Lines files and a summary.json.tmp. Returns the run ids it marked.
+  // last line from its JSON Lines files and a summary.json.tmp or map.png.tmp. Returns the run
+  // ids it marked.
   std::vector<std::string> mark_interrupted();
 
   // A fresh id ("20261215T125401Z", with "-2", "-3"... when taken), its folder, the open files
   // and a first summary saying "running". `with_trace` opens trace.jsonl too. On failure no
   // folder is left behind.
   std::error_code create(const std::string& name, const nlohmann::json& first_summary,
-                         bool with_trace, std::string& id, RunFiles& files, std::string& detail);
+                         bool with_trace, std::string& id, RunFiles& run_files,
+                         std::string& detail);
 
   // summary.json of run `id`, atomically.
   std::error_code write_summary(const std::string& id, const nlohmann::json& summary);

@@ -113,7 +113,7 @@ class Service final : public RequestHandler {
   void method_start(const PeerCredentials& peer, const rpc::Request& request,
                     const Responder& respond);
   void method_stop(const PeerCredentials& peer, const Responder& respond);
-  void method_map(const Responder& respond);
+  void method_map(const rpc::Request& request, const Responder& respond);
   void method_reference(const PeerCredentials& peer, const Responder& respond);
   void method_runs(const rpc::Request& request, const Responder& respond);
   void method_graph(const Responder& respond);

@@ -34,7 +34,7 @@ void Service::on_request(const PeerCredentials& peer, const rpc::Request& reques
   } else if (m == "stop") {
     method_stop(peer, respond);
   } else if (m == "map") {
-    method_map(respond);
+    method_map(request, respond);
   } else if (m == "runs") {
     method_runs(request, respond);
   } else if (m == "reference") {
@@ -233,8 +233,12 @@ void Service::method_stop(const PeerCredentials& peer, const Responder& respond)
 
 // The map fits one reply line: its PNG, as base64 (4 characters for 3 bytes), within the line
 // less room for the envelope. A larger map comes shrunk; "shrink" says by how much.
-void Service::method_map(const Responder& respond) {
-  const std::size_t max_png = (rpc::kMaxLineBytes - 256) / 4 * 3;
+void Service::method_map(const rpc::Request& request, const Responder& respond) {
+  const std::size_t envelope = 256 + rpc::dump(request.id).size();
+  if (envelope >= rpc::kMaxLineBytes / 2)
+    return respond.error(rpc::make_error(rpc::Code::invalid_request,
+                                         "the request's id leaves no room for a map in one line"));
+  const std::size_t max_png = (rpc::kMaxLineBytes - envelope) / 4 * 3;
   feed_->map_png(max_png, [respond](std::error_code ec, const std::string& message,
                                     std::vector<unsigned char> png, int shrink) {
     if (ec)
@@ -272,7 +276,11 @@ void Service::method_runs(const rpc::Request& request, const Responder& respond)
     std::erase_if(ids, [&before](const std::string& id) { return id >= before; });
   // Newest first until the line's limit (less room for the envelope and the records dir) is
   // reached: only the page's summaries are read, and one more that did not fit.
-  const std::size_t budget = rpc::kMaxLineBytes - 1024 - records_.dir().string().size();
+  const std::size_t envelope = 1024 + records_.dir().string().size() + rpc::dump(request.id).size();
+  if (envelope >= rpc::kMaxLineBytes / 2)
+    return respond.error(rpc::make_error(rpc::Code::invalid_request,
+                                         "the request's id leaves no room for runs in one line"));
+  const std::size_t budget = rpc::kMaxLineBytes - envelope;
   std::size_t used = 0, first = ids.size();
   std::vector<json> page;
   while (first > 0) {
@@ -286,7 +294,7 @@ void Service::method_runs(const rpc::Request& request, const Responder& respond)
   json runs = json::array();
   for (auto it = page.rbegin(); it != page.rend(); ++it) runs.push_back(std::move(*it));
   json result = {{"runs", runs}, {"records_dir", records_.dir().string()}, {"more", first > 0}};
-  if (first > 0) result["next_before"] = runs.front()["run"];
+  if (first > 0) result["next_before"] = ids[first];  // the folder, as "before" compares
   respond.result(result);
 }
 

@@ -212,12 +212,13 @@ TEST(MapImage, APngOverItsBudgetComesShrunkInTheSameColours) {
   for (int k = 0; k < 60; ++k)  // a scatter of visits: many colour runs a row
     map.add_frame(renderer.frame(0.05 + 0.011 * k, 0.05 + 0.4 * ((k * 7) % 11) / 11.0));
   const auto whole = map_png(map);
-  int shrink = 0;
+  int shrink = 1;
   const auto fits = map_png_within(map, whole.size() + 1, shrink);
   EXPECT_EQ(shrink, 1);
   EXPECT_EQ(fits, whole);
   // The caption (its anti-aliased text) is some 14 kB of any size: a budget of two thirds.
   const std::size_t budget = whole.size() * 2 / 3;
+  shrink = 1;
   const auto small = map_png_within(map, budget, shrink);
   EXPECT_GT(shrink, 1);
   EXPECT_LE(small.size(), budget);
@@ -231,7 +232,18 @@ TEST(MapImage, APngOverItsBudgetComesShrunkInTheSameColours) {
           << "pixel " << r << ", " << c;
     }
   EXPECT_EQ(map_image(map, shrink).rows, image.rows);
-  EXPECT_THROW(map_png_within(map, 100, shrink), std::runtime_error);  // no map is that small
+  int from = 16;  // begun from a later shrink, it stays there
+  EXPECT_LE(map_png_within(map, budget, from).size(), budget);
+  EXPECT_EQ(from, 16);
+  // Tried down to 64 pixels a side, however far the first guess would jump.
+  shrink = 1;
+  try {
+    map_png_within(map, 100, shrink);
+    ADD_FAILURE() << "no map is that small";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("64 pixels a side"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(shrink, 1024 / kMinShrunkSidePx);
 }
 
 }  // namespace

@@ -88,11 +88,14 @@ inline void wait_serial_up(RpcClient& client) {
 // Starts a run; its id, or "" (a test failure naming the reply) when the start is refused.
 inline std::string start_run(RpcClient& client, const nlohmann::json& params = nullptr) {
   const nlohmann::json started = client.call("start", params);
-  if (error_code(started) != 0 || !started["result"]["run"].is_string()) {
+  const nlohmann::json run = started.is_object()
+                                 ? started.value("/result/run"_json_pointer, nlohmann::json())
+                                 : nlohmann::json();
+  if (error_code(started) != 0 || !run.is_string()) {
     ADD_FAILURE() << "start refused: " << started.dump();
     return "";
   }
-  return started["result"]["run"].get<std::string>();
+  return run.get<std::string>();
 }
 
 inline bool wait_for_socket(const std::string& path, std::chrono::milliseconds limit) {

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <set>
 #include <vector>
 
 #include "daemon/daemon_fixture.hpp"
@@ -375,6 +376,45 @@ TEST(DaemonRun, RunsComeInPagesThatFitALineAndCoverctlListsThemAll) {
   EXPECT_EQ(all.front()["run"], ids.front());
   EXPECT_EQ(all.back()["name"], "the real one");
   EXPECT_EQ(error_code(client.call("runs", {{"before", 7}})), -32602);
+  // The id is echoed in the answer: a long one leaves the page less room, never the line.
+  const std::string long_id(20000, 'i');
+  client.send_raw(json{{"jsonrpc", "2.0"}, {"id", long_id}, {"method", "runs"}}.dump() + "\n");
+  std::optional<json> answer;
+  while ((answer = client.next()) && answer->value("id", json()) != long_id) {
+  }
+  ASSERT_TRUE(answer);
+  EXPECT_LE(answer->dump().size(), 65536u);
+  EXPECT_TRUE((*answer)["result"]["more"].get<bool>());
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
+// A summary that names its run otherwise than its folder (copied by hand, say) pages by the
+// folder, as "before" compares.
+TEST(DaemonRun, RunsPageByFolderNames) {
+  TempDir dir;
+  Daemon daemon(write_config(dir, DaemonSetup{}), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  const fs::path runs_dir = dir / "runs";
+  const std::string padding(3000, 'x');  // some 25 summaries a page
+  for (int i = 0; i < 60; ++i) {
+    char id[32];
+    std::snprintf(id, sizeof id, "20200101T00%04dZ", i);
+    fs::create_directories(runs_dir / id);
+    std::ofstream(runs_dir / id / "summary.json")
+        << json{{"run", "copied"}, {"state", "finished"}, {"note", padding}}.dump();
+  }
+  std::set<std::string> dirs;
+  json params = json::object();
+  for (int page = 0; page < 10; ++page) {
+    const json r = client.call("runs", params);
+    ASSERT_EQ(error_code(r), 0) << r.dump().substr(0, 300);
+    for (const auto& run : r["result"]["runs"]) dirs.insert(run["dir"].get<std::string>());
+    if (!r["result"]["more"].get<bool>()) break;
+    ASSERT_TRUE(r["result"]["next_before"].is_string()) << r["result"]["next_before"];
+    params["before"] = r["result"]["next_before"];
+  }
+  EXPECT_EQ(dirs.size(), 60u);  // each once, none skipped
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 

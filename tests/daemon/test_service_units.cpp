@@ -220,7 +220,7 @@ TEST(Records, ALineThatDoesNotFitIsTakenBackWhole) {
   EXPECT_GT(n, 3);
 }
 
-TEST(Records, AStaleSummaryTemporaryGoesWhenTheRecordIsMarked) {
+TEST(Records, StaleTemporariesGoWhenTheRecordIsMarked) {
   TempDir dir;
   RunRecords records(dir.path / "runs");
   std::string id, detail;
@@ -228,8 +228,10 @@ TEST(Records, AStaleSummaryTemporaryGoesWhenTheRecordIsMarked) {
   ASSERT_FALSE(records.create("", {}, false, id, files, detail)) << detail;
   // A kill between writing a summary's temporary and its rename.
   std::ofstream(files.dir / "summary.json.tmp") << R"({"state":"fini)";
+  std::ofstream(files.dir / "map.png.tmp") << "\x89PNG";  // and of the map's
   EXPECT_EQ(records.mark_interrupted(), std::vector<std::string>{id});
   EXPECT_FALSE(fs::exists(files.dir / "summary.json.tmp"));
+  EXPECT_FALSE(fs::exists(files.dir / "map.png.tmp"));
   EXPECT_EQ(records.list().at(0)["state"], "interrupted");
 }
 
