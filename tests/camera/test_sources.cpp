@@ -175,16 +175,31 @@ TEST(Renderer, RejectsCornersOutsideTheFrame) {
   EXPECT_THROW(Renderer(config::paper_tray(), rs), std::invalid_argument);
 }
 
+// The paper's tray under the default camera, and a map of it `w` x `h` pixels.
+struct TrayMap {
+  TrayMap(int w, int h)
+      : renderer(config::paper_tray(), render_settings()),
+        map(map_settings(w, h), renderer.reference()) {}
+  static RenderSettings render_settings() {
+    RenderSettings rs;
+    rs.corners = default_corners();
+    return rs;
+  }
+  static MapSettings map_settings(int w, int h) {
+    MapSettings s;
+    s.corners = default_corners();
+    s.map_w = w;
+    s.map_h = h;
+    return s;
+  }
+  Renderer renderer;
+  CoverageMap map;
+};
+
 TEST(MapImage, ThreeColoursAndACaption) {
-  RenderSettings rs;
-  rs.corners = default_corners();
-  Renderer renderer(config::paper_tray(), rs);
-  MapSettings s;
-  s.corners = rs.corners;
-  s.map_w = 256;
-  s.map_h = 200;
-  CoverageMap map(s, renderer.reference());
-  map.add_frame(renderer.frame(0.1, 0.1));
+  TrayMap tray(256, 200);
+  CoverageMap& map = tray.map;
+  map.add_frame(tray.renderer.frame(0.1, 0.1));
   const cv::Mat image = map_image(map);
   EXPECT_EQ(image.rows, 200 + kCaptionPx);
   EXPECT_GE(image.cols, 256);
@@ -202,15 +217,10 @@ TEST(MapImage, ThreeColoursAndACaption) {
 // A map's PNG bounded for a reply line: shrunk until it fits, still in the three colours, with
 // the whole map's figures in the caption.
 TEST(MapImage, APngOverItsBudgetComesShrunkInTheSameColours) {
-  RenderSettings rs;
-  rs.corners = default_corners();
-  Renderer renderer(config::paper_tray(), rs);
-  MapSettings s;
-  s.corners = rs.corners;
-  s.map_w = s.map_h = 1024;
-  CoverageMap map(s, renderer.reference());
+  TrayMap tray(1024, 1024);
+  CoverageMap& map = tray.map;
   for (int k = 0; k < 60; ++k)  // a scatter of visits: many colour runs a row
-    map.add_frame(renderer.frame(0.05 + 0.011 * k, 0.05 + 0.4 * ((k * 7) % 11) / 11.0));
+    map.add_frame(tray.renderer.frame(0.05 + 0.011 * k, 0.05 + 0.4 * ((k * 7) % 11) / 11.0));
   const auto whole = map_png(map);
   int shrink = 1;
   const auto fits = map_png_within(map, whole.size() + 1, shrink);
