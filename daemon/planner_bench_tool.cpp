@@ -37,8 +37,9 @@ constexpr const char* kPlannerBenchUsage =
     "6 axis-aligned blocks 5 to 15 cm a side, a quarter of them against a wall, at least 6.5 cm\n"
     "apart (the robot is 5.3 cm), the robot starting in the lower left corner. Each layout runs\n"
     "once with ideal sensing and with the default noise for the noise seeds 1..S. Prints each\n"
-    "run's C_reachable_true (%) and E, the means of the ideal and the noisy runs (and of the\n"
-    "share of the distance spent travelling between zigzags, of how far the planner's belief\n"
+    "run's C_reachable_true (%) and E, the means of the ideal and the noisy runs (and of E in\n"
+    "parts: strips, shifts, travel between zigzags and the rest, each over D_m x C; of the\n"
+    "share of the distance spent travelling, of how far the planner's belief\n"
     "is off the true centre at the end, and of where the reachable floor missed lies, as\n"
     "'coverd sim' splits it), the worst run, how many runs meet the targets\n"
     "(C >= 99 % and E <= 1.12 ideal, C >= 97 % and E <= 1.25 with noise), and the collisions\n"
@@ -57,6 +58,8 @@ struct Totals {
   int collisions = 0, runs_without_collisions = 0;
   double c_sum = 0.0, e_sum = 0.0;
   double travel_share_sum = 0.0;  // of the planner's odometry distance, per run
+  // E in parts: the planner's strips, shifts, travel and the rest, each over D_m x C.
+  double strip_e_sum = 0.0, shift_e_sum = 0.0, travel_e_sum = 0.0, other_e_sum = 0.0;
   double belief_error_sum = 0.0;  // the planner's belief off the true centre at the end, m
   emu::MissedFloor missed_sum;    // the reachable floor missed, by where it lies, m^2
   double worst_c = 1e9;
@@ -72,6 +75,12 @@ void add(Totals& t, const Task& task, const std::string& name) {
   const auto& p = s.planner;
   const double driven = p.driven_m();
   t.travel_share_sum += driven > 0.0 ? p.travel_m / driven : 0.0;
+  if (const double per_e = s.d_m_m * s.c_true / 100.0; per_e > 0.0) {
+    t.strip_e_sum += p.strip_m / per_e;
+    t.shift_e_sum += p.shift_m / per_e;
+    t.travel_e_sum += p.travel_m / per_e;
+    t.other_e_sum += p.other_m / per_e;
+  }
   t.belief_error_sum += s.belief_error_final_m;
   t.missed_sum += s.missed;
   if (!s.finished) ++t.unfinished;
@@ -91,6 +100,11 @@ nlohmann::json to_json(const Totals& t) {
   return {{"runs", t.runs},
           {"C_reachable_mean", mean(t.c_sum)},
           {"E_mean", mean(t.e_sum)},
+          {"E_parts_mean",
+           {{"strip", mean(t.strip_e_sum)},
+            {"shift", mean(t.shift_e_sum)},
+            {"travel", mean(t.travel_e_sum)},
+            {"other", mean(t.other_e_sum)}}},
           {"travel_share_mean", mean(t.travel_share_sum)},
           {"belief_error_final_mean_m", mean(t.belief_error_sum)},
           {"missed_cm2_mean",
@@ -116,6 +130,9 @@ void print(const char* label, const Totals& t, const char* targets) {
   std::printf("; %d collisions, %d runs with none", t.collisions, t.runs_without_collisions);
   if (t.unfinished > 0) std::printf("; %d cut at the budget", t.unfinished);
   std::printf("\n");
+  std::printf("      E in parts: strips %.3f, shifts %.3f, travel %.3f, turns and back-offs %.3f\n",
+              t.strip_e_sum / t.runs, t.shift_e_sum / t.runs, t.travel_e_sum / t.runs,
+              t.other_e_sum / t.runs);
   std::printf("      reachable floor missed a run: %s\n",
               describe(t.missed_sum * (1.0 / t.runs)).c_str());
 }

@@ -93,6 +93,14 @@ TEST(CoverdTools, BenchPlannerRunsMadeUpLayoutsAndSavesThem) {
   EXPECT_GT(j["noisy"]["E_mean"].get<double>(), 1.0);
   EXPECT_GT(j["ideal"]["travel_share_mean"].get<double>(), 0.0);
   EXPECT_LT(j["ideal"]["travel_share_mean"].get<double>(), 0.5);
+  // E in parts adds up to E: the planner's odometry is the run's D_a.
+  for (const char* kind : {"ideal", "noisy"}) {
+    const auto& parts = j[kind]["E_parts_mean"];
+    const double sum = parts["strip"].get<double>() + parts["shift"].get<double>() +
+                       parts["travel"].get<double>() + parts["other"].get<double>();
+    EXPECT_NEAR(sum, j[kind]["E_mean"].get<double>(), 0.01) << kind << ": " << parts;
+    EXPECT_GT(parts["strip"].get<double>(), parts["shift"].get<double>()) << kind;
+  }
   EXPECT_GT(j["noisy"]["belief_error_final_mean_m"].get<double>(), 0.0);  // the noise drifts it
   EXPECT_EQ(j["noisy"]["unfinished"], 0);
   // The collisions are the runs' own, summed.
