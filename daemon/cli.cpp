@@ -17,12 +17,16 @@ std::optional<int> parse_options(const std::string& command, const std::string& 
                                  boost::program_options::options_description& desc, int argc,
                                  char** argv, boost::program_options::variables_map& vm) {
   namespace po = boost::program_options;
-  desc.add_options()("help,h", "print this help and exit");
+  desc.add_options()("help,h", "print this help and exit")("version", "print the version and exit");
   try {
     const auto parsed = po::command_line_parser(argc, argv).options(desc).run();
     po::store(parsed, vm);
     if (vm.count("help")) {
       std::cout << usage << "\n\n" << desc << '\n';
+      return kOk;
+    }
+    if (vm.count("version")) {
+      std::cout << "coverd " COVERD_VERSION "\n";
       return kOk;
     }
     if (const std::string problem = config::command_line_problem(parsed, vm); !problem.empty())

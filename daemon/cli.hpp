@@ -16,7 +16,7 @@ inline constexpr int kBadInput = 2;  // bad usage or bad input files
 int usage_error(const std::string& command, const std::string& message);
 
 // Parses argv against `desc` (after the subcommand words). Handles --help (prints `usage` and
-// the options) and reports unknown or malformed options. Returns an exit code when the program
+// the options) and --version, and reports unknown or malformed options. Returns an exit code when the program
 // should end now.
 std::optional<int> parse_options(const std::string& command, const std::string& usage,
                                  boost::program_options::options_description& desc, int argc,

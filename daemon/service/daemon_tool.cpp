@@ -152,13 +152,9 @@ int run_daemon(int argc, char** argv) {
   desc.add_options()("config", po::value(&config_path)->value_name("FILE"),
                      "configuration file (JSON), e.g. /etc/coverd/coverd.json")(
       "check-config", po::value(&check_path)->value_name("FILE"),
-      "validate FILE and exit: 0 valid, 2 not")("version", "print the version and exit");
+      "validate FILE and exit: 0 valid, 2 not");
   po::variables_map vm;
   if (auto code = cli::parse_options("daemon", kDaemonUsage, desc, argc, argv, vm)) return *code;
-  if (vm.count("version")) {
-    std::cout << "coverd " COVERD_VERSION "\n";
-    return cli::kOk;
-  }
   if (config_path.empty() == check_path.empty())
     return cli::usage_error("daemon", "give one of --config FILE and --check-config FILE");
   Loaded loaded;

@@ -292,14 +292,9 @@ int run_demo(int argc, char** argv) {
       "out", po::value(&out)->value_name("DIR"),
       "where the run record goes; default: a new $TMPDIR/coverd-demo-XXXXXX")(
       "speedup", po::value(&speedup)->value_name("X"),
-      "at most X robot seconds per wall second; 0: no cap (default 20)")(
-      "version", "print the version and exit");
+      "at most X robot seconds per wall second; 0: no cap (default 20)");
   po::variables_map vm;
   if (auto code = cli::parse_options("demo", kDemoUsage, desc, argc, argv, vm)) return *code;
-  if (vm.count("version")) {
-    std::cout << "coverd " COVERD_VERSION "\n";
-    return cli::kOk;
-  }
   if (!std::isfinite(speedup) || speedup < 0)
     return cli::usage_error("demo", "--speedup must be 0 (no cap) or a positive number");
   config::World world;

@@ -33,6 +33,26 @@ TEST(CoverdTools, HelpVersionAndUnknownCommands) {
   EXPECT_NE(unknown.err.find("unknown command 'fly'"), std::string::npos);
   EXPECT_EQ(testing::run({kCoverd}).code, 2);
   EXPECT_EQ(testing::run({kCoverd, "drive", "--help"}).code, 0);
+  // Every subcommand's --help and --version (its required options not needed for either).
+  const std::string version = testing::run({kCoverd, "--version"}).out;
+  for (const std::vector<std::string>& sub : {std::vector<std::string>{"daemon"},
+                                              {"demo"},
+                                              {"sim"},
+                                              {"measure"},
+                                              {"metrics"},
+                                              {"drive"},
+                                              {"bench", "link"},
+                                              {"bench", "camera"},
+                                              {"bench", "planner"}}) {
+    auto args = sub;
+    args.insert(args.begin(), kCoverd);
+    args.push_back("--version");
+    const auto v = testing::run(args);
+    EXPECT_EQ(v.code, 0) << sub[0] << ": " << v.err;
+    EXPECT_EQ(v.out, version) << sub[0];
+    args.back() = "--help";
+    EXPECT_EQ(testing::run(args).code, 0) << sub[0];
+  }
   EXPECT_EQ(testing::run({kCoverd, "bench", "nothing"}).code, 2);
   // A stray word (here a folder whose --out was forgotten) is refused, not dropped.
   auto stray = testing::run({kCoverd, "sim", "--world", "/nonexistent/w.json", "/tmp/out"});
