@@ -30,8 +30,8 @@ struct ReadResult {
 class FrameSource {
  public:
   virtual ~FrameSource() = default;
-  // The next frame: CV_8UC3 BGR, or CV_8UC1 luma (a camera's YUYV Y plane, which is already
-  // eq. (1)'s greyscale). Blocks at most the source's read timeout.
+  // The next frame: CV_8UC3 BGR, or CV_8UC1 luma (a camera's YUYV Y plane on eq. (1)'s scale,
+  // yuyv_luma). Blocks at most the source's read timeout.
   virtual ReadResult read(cv::Mat& out) = 0;
   // The next frame in colour (CV_8UC3 BGR), for a reference image, whose red pixels are the
   // obstacles: a source that delivers luma to save work converts or decodes this one in full.
@@ -98,11 +98,17 @@ struct V4l2Settings {
 };
 
 // A V4L2 camera (cv::CAP_V4L2). A capture thread opens the device, reads frames into a one-slot
+// A YUYV frame's (CV_8UC2) luma, CV_8UC1, on eq. (1)'s scale: its Y plane taken from video range
+// (16..235) to the full range, as cv::COLOR_YUV2BGR_YUYV does, so that it matches the luma of a
+// reference read from the same camera in colour (the raw Y differs by up to 20 levels).
+void yuyv_luma(const cv::Mat& yuyv, cv::Mat& out);
+
 // mailbox and, when the device fails or goes away, closes it and reopens it every retry_ms.
 // read() waits up to read_timeout_ms for a frame newer than the last one it returned, so an
 // unplugged or stalled camera is reported ("unavailable", with the reason) instead of hanging the
-// caller. YUYV frames are delivered as their Y plane (CV_8UC1), or converted to BGR by
-// read_colour(); others as BGR.
+// caller. The camera must give camera.pixel_format at camera.width x camera.height. YUYV frames
+// are delivered as their luma (yuyv_luma, CV_8UC1), or converted to BGR by read_colour(); MJPG
+// ones as BGR.
 class V4l2Source final : public FrameSource {
  public:
   explicit V4l2Source(const V4l2Settings& settings);

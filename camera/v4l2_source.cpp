@@ -14,6 +14,15 @@ int fourcc(const std::string& code) {
   return cv::VideoWriter::fourcc(code[0], code[1], code[2], code[3]);
 }
 
+std::string fourcc_text(int code) {
+  std::string text;
+  for (int i = 0; i < 4; ++i) {
+    const char c = static_cast<char>((code >> (8 * i)) & 0xff);
+    text += c >= 32 && c < 127 ? c : '?';
+  }
+  return text;
+}
+
 }  // namespace
 
 // The capture thread owns the cv::VideoCapture; read() and the thread meet at the mailbox.
@@ -49,10 +58,16 @@ struct V4l2Source::Impl {
         why = e.err;
       }
       // YUYV without conversion comes as CV_8UC2 (posted as it is: the reader takes its Y plane,
-      // or converts it to colour for a reference), others as BGR or grey.
-      if (ok && raw.type() != CV_8UC2 && raw.type() != CV_8UC3 && raw.type() != CV_8UC1) {
+      // or converts it to colour for a reference), MJPG decoded to BGR. Anything else (a raw
+      // buffer OpenCV hands over after falling back to another format) is refused.
+      const int expected = settings.pixel_format == "YUYV" ? CV_8UC2 : CV_8UC3;
+      if (ok &&
+          (raw.type() != expected || raw.cols != settings.width || raw.rows != settings.height)) {
         ok = false;
-        why = "frames of an unexpected type (OpenCV type " + std::to_string(raw.type()) + ")";
+        why = "a frame of " + std::to_string(raw.cols) + " x " + std::to_string(raw.rows) +
+              ", OpenCV type " + std::to_string(raw.type()) + ", not " +
+              std::to_string(settings.width) + " x " + std::to_string(settings.height) + " in " +
+              settings.pixel_format;
       }
       if (!ok) {
         fail(describe() + ": " + why + "; reopening");
@@ -73,6 +88,13 @@ struct V4l2Source::Impl {
       capture.set(cv::CAP_PROP_FRAME_WIDTH, s.width);
       capture.set(cv::CAP_PROP_FRAME_HEIGHT, s.height);
       capture.set(cv::CAP_PROP_FPS, s.fps);
+      // OpenCV falls back to another format, silently, when the camera refuses this one.
+      const int got = static_cast<int>(capture.get(cv::CAP_PROP_FOURCC));
+      if (got != fourcc(s.pixel_format)) {
+        capture.release();
+        return s.device + ": the camera gives " + fourcc_text(got) + ", not the configured " +
+               s.pixel_format + " (camera.pixel_format)";
+      }
       // Raw YUYV: the Y plane is the luma the pipeline wants; no colour conversion.
       if (s.pixel_format == "YUYV") capture.set(cv::CAP_PROP_CONVERT_RGB, 0);
       const int w = static_cast<int>(capture.get(cv::CAP_PROP_FRAME_WIDTH));
@@ -118,20 +140,24 @@ struct V4l2Source::Impl {
 
   // Caller's side: a frame newer than the last taken, or why there is none. Waits for a new
   // frame or a new failure, so a caller retrying on a missing device is paced by retry_ms.
-  // A YUYV frame is handed over as its Y plane, eq. (1)'s luma already, or in colour.
+  // A YUYV frame is handed over as its Y plane on eq. (1)'s scale, or in colour; converted
+  // after the mailbox is let go, so the capture thread never waits on it.
   ReadResult take(cv::Mat& out, bool colour) {
     std::unique_lock lock(mutex);
     const std::uint64_t seen_failures = failures;
     wake.wait_for(lock, std::chrono::milliseconds(settings.read_timeout_ms),
                   [&] { return sequence != taken || failures != seen_failures; });
     if (sequence != taken) {
-      if (mailbox.type() != CV_8UC2)
-        mailbox.copyTo(out);
-      else if (colour)
-        cv::cvtColor(mailbox, out, cv::COLOR_YUV2BGR_YUYV);
-      else
-        cv::extractChannel(mailbox, out, 0);
+      cv::Mat frame;
+      std::swap(frame, mailbox);  // the next post() fills a fresh one
       taken = sequence;
+      lock.unlock();
+      if (frame.type() != CV_8UC2)
+        out = frame;
+      else if (colour)
+        cv::cvtColor(frame, out, cv::COLOR_YUV2BGR_YUYV);
+      else
+        yuyv_luma(frame, out);
       return {};
     }
     if (!error.empty()) return {ReadStatus::unavailable, error};

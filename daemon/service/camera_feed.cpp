@@ -60,8 +60,11 @@ CameraFeed::CameraFeed(asio::any_io_executor ex, CameraFeedOptions options)
   const auto& cam = options_.config.camera;
   sim_ = cam.source == "sim";
   file_ = cam.source.rfind("file:", 0) == 0;
+  const bool v4l2 = cam.source.rfind("v4l2:", 0) == 0;
   const auto settings = settings_for(options_, sim_);
-  if (sim_) {
+  // The rendered camera and a V4L2 one deliver camera.width x camera.height: the corners and
+  // the map are checked against that now, naming the key, not at the first run.
+  if (sim_ || v4l2) {
     const std::string why = camera::settings_problem(settings, cam.width, cam.height);
     if (!why.empty())
       throw config::InputError(options_.config.source.string(),
@@ -77,10 +80,10 @@ CameraFeed::CameraFeed(asio::any_io_executor ex, CameraFeedOptions options)
       throw config::InputError(options_.config.source.string(), "camera.reference", e.what());
     }
     camera::check_map_settings(settings, file_reference_.size(), options_.config);
-    // A camera delivers camera.width x camera.height (V4l2Source refuses anything else): a
-    // reference of another size could map none of its frames.
+    // A camera delivers camera.width x camera.height (V4l2Source refuses anything else), as the
+    // renderer does: a reference of another size could map none of their frames.
     const cv::Size size = file_reference_.size();
-    if (cam.source.rfind("v4l2:", 0) == 0 && (size.width != cam.width || size.height != cam.height))
+    if ((v4l2 || sim_) && (size.width != cam.width || size.height != cam.height))
       throw config::InputError(options_.config.source.string(), "camera.reference",
                                cam.reference + " is " + std::to_string(size.width) + " x " +
                                    std::to_string(size.height) +
@@ -205,7 +208,8 @@ bool CameraFeed::ensure_source() {
                "none (serial.device is not \"emulator\")");
       return false;
     }
-    set_link(true, "rendered camera (sim) of " + options_.world.name);
+    // Not while its frames cannot be mapped: the link would flap at the frame rate.
+    if (unmappable_.empty()) set_link(true, "rendered camera (sim) of " + options_.world.name);
     return true;
   }
   if (source_) return true;

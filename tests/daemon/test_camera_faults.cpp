@@ -134,7 +134,7 @@ TEST(CameraFaults, AMissingCameraDeviceIsReportedDownAndTheRunGoesOnFromOdometry
   DaemonSetup setup;
   setup.camera = "v4l2:" + (dir / "video9");  // never there
   setup.extra = {{"camera",
-                  {{"corners", {{0, 0}, {640, 0}, {640, 480}, {0, 480}}},
+                  {{"corners", {{0, 0}, {639, 0}, {639, 479}, {0, 479}}},
                    {"retry_ms", 100},
                    {"read_timeout_ms", 200}}}};
   Daemon daemon(write_config(dir, setup), dir / "control.sock");

@@ -119,28 +119,50 @@ TEST(CameraFeed, ARealCameraNeedsCorners) {
   EXPECT_THROW(CameraFeed(io.get_executor(), o), config::InputError);
 }
 
-// A camera delivers camera.width x camera.height: a reference of another size would map none of
-// its frames (the link went up and down at the frame rate, C stayed 0), so it is a bad config.
-TEST(CameraFeed, ARealCamerasReferenceHasTheCamerasFrameSize) {
+// A real camera's corners are checked against its frame when the daemon starts, naming the key,
+// not at the first run ("cannot map the camera's frames").
+TEST(CameraFeed, ARealCamerasCornersLieInsideItsFrame) {
+  asio::io_context io(1);
+  CameraFeedOptions o;
+  o.config.source = "c.json";
+  o.config.camera.source = "v4l2:/dev/video99";
+  o.config.camera.corners =
+      std::array<std::array<double, 2>, 4>{{{10, 470}, {700, 470}, {630, 10}, {10, 10}}};
+  try {
+    CameraFeed feed(io.get_executor(), o);
+    ADD_FAILURE() << "a corner at x 700 of a 640 x 480 camera was taken";
+  } catch (const config::InputError& e) {
+    EXPECT_EQ(e.key(), "camera.corners");
+    EXPECT_NE(std::string(e.what()).find("outside the 640 x 480 frame"), std::string::npos)
+        << e.what();
+  }
+}
+
+// A camera delivers camera.width x camera.height, and so does the rendered one: a reference of
+// another size would map none of its frames (the link went up and down at the frame rate, C
+// stayed 0), so it is a bad config.
+TEST(CameraFeed, ACamerasReferenceHasTheCamerasFrameSize) {
   const fs::path dir = fs::temp_directory_path() / ("coverd-ref-" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string small = (dir / "small.png").string();
   cv::imwrite(small, cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(128)));
   asio::io_context io(1);
-  CameraFeedOptions o;
-  o.config.source = "c.json";
-  o.config.camera.source = "v4l2:/dev/video99";
-  o.config.camera.reference = small;
-  o.config.camera.corners =
-      std::array<std::array<double, 2>, 4>{{{10, 230}, {310, 230}, {310, 10}, {10, 10}}};
-  try {
-    CameraFeed feed(io.get_executor(), o);
-    ADD_FAILURE() << "a 320 x 240 reference for a 640 x 480 camera was taken";
-  } catch (const config::InputError& e) {
-    EXPECT_EQ(e.key(), "camera.reference");
-    const std::string what = e.what();
-    EXPECT_NE(what.find("small.png is 320 x 240"), std::string::npos) << what;
-    EXPECT_NE(what.find("640 x 480"), std::string::npos) << what;
+  for (const char* source : {"v4l2:/dev/video99", "sim"}) {
+    CameraFeedOptions o;
+    o.config.source = "c.json";
+    o.config.camera.source = source;
+    o.config.camera.reference = small;
+    o.config.camera.corners =
+        std::array<std::array<double, 2>, 4>{{{10, 230}, {310, 230}, {310, 10}, {10, 10}}};
+    try {
+      CameraFeed feed(io.get_executor(), o);
+      ADD_FAILURE() << source << ": a 320 x 240 reference for a 640 x 480 camera was taken";
+    } catch (const config::InputError& e) {
+      EXPECT_EQ(e.key(), "camera.reference") << source;
+      const std::string what = e.what();
+      EXPECT_NE(what.find("small.png is 320 x 240"), std::string::npos) << what;
+      EXPECT_NE(what.find("640 x 480"), std::string::npos) << what;
+    }
   }
   fs::remove_all(dir);
 }
