@@ -2,9 +2,13 @@
 // Internal: coroutine read/write on any Asio stream, with errors translated to the link's
 // vocabulary (EOF, EIO and ENXIO all mean the other side is gone).
 
+#include <poll.h>
+#include <unistd.h>
+
 #include <boost/asio/read.hpp>
 #include <boost/asio/write.hpp>
 #include <cerrno>
+#include <string_view>
 
 #include "khepera/link.hpp"
 
@@ -21,6 +25,15 @@ inline std::error_code translate(const boost::system::error_code& bec) {
     return {bec.value(), std::system_category()};
   }
   return {bec.value(), std::generic_category()};
+}
+
+// write_now() on a descriptor: as much of `bytes` as it takes at once (a few bytes into a
+// tty's or a socket's empty buffer: all of them).
+inline void write_now_on(int fd, std::string_view bytes) noexcept {
+  if (fd < 0) return;
+  pollfd p{fd, POLLOUT, 0};
+  if (::poll(&p, 1, 0) != 1 || (p.revents & POLLOUT) == 0) return;
+  [[maybe_unused]] const ssize_t n = ::write(fd, bytes.data(), bytes.size());
 }
 
 template <class Stream>

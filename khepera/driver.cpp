@@ -12,9 +12,11 @@ bool is_banner(std::string_view line) {
   return line.starts_with("ROM of minirobot") || line.starts_with("Serial Communication Protocol");
 }
 
-std::int32_t largest_step(const std::array<std::int32_t, 2>& a,
+// In 64 bits: a step of exactly 2^31 pulses has no 32-bit magnitude.
+std::int64_t largest_step(const std::array<std::int32_t, 2>& a,
                           const std::array<std::int32_t, 2>& b) {
-  return std::max(std::abs(counter_delta(a[0], b[0])), std::abs(counter_delta(a[1], b[1])));
+  return std::max(std::abs(std::int64_t{counter_delta(a[0], b[0])}),
+                  std::abs(std::int64_t{counter_delta(a[1], b[1])}));
 }
 
 struct BusyGuard {
@@ -35,8 +37,21 @@ Driver::~Driver() {
   close();
 }
 
+void Driver::last_word() {
+  if (link_ && wheels_may_turn_)
+    link_->write_now(encode_command('D', std::array<std::int32_t, 2>{0, 0}));
+}
+
+void Driver::abandon() {
+  abandoned_ = true;
+  last_word();
+  timer_.cancel();
+  if (link_) link_->cancel();
+}
+
 void Driver::close() {
   if (link_) {
+    last_word();
     link_->close();
     link_.reset();
   }
@@ -53,6 +68,7 @@ std::chrono::milliseconds Driver::reply_allowance(std::size_t bytes) const {
 
 void Driver::link_failed(std::error_code ec, const std::string& why) {
   if (link_) {
+    last_word();  // the replies may be lost while the commands still reach the robot
     link_->close();
     link_.reset();
   }
@@ -77,11 +93,13 @@ asio::awaitable<std::error_code> Driver::connect() {
 }
 
 asio::awaitable<std::error_code> Driver::ensure_up() {
+  if (abandoned_) co_return make_error_code(LinkError::down);
   if (state_ == LinkState::up && link_) co_return std::error_code{};
   if (Clock::now() < next_connect_) {
     timer_.expires_at(next_connect_);
     boost::system::error_code ignored;
     co_await timer_.async_wait(asio::redirect_error(asio::use_awaitable, ignored));
+    if (abandoned_) co_return make_error_code(LinkError::down);
   }
   co_return co_await open_link();
 }
@@ -116,6 +134,7 @@ asio::awaitable<std::error_code> Driver::open_link() {
     co_return stop_ec;
   }
   state_ = LinkState::up;
+  wheels_may_turn_ = false;
   backoff_ = std::chrono::milliseconds(0);
   consecutive_failures_ = 0;
   reset_seen_ = false;
@@ -126,6 +145,7 @@ asio::awaitable<std::error_code> Driver::open_link() {
 
 asio::awaitable<std::error_code> Driver::read_chunk(Clock::time_point deadline, std::size_t& n) {
   n = 0;
+  if (abandoned_ || !link_) co_return make_error_code(LinkError::down);
   if (Clock::now() >= deadline) co_return make_error_code(LinkError::timeout);
   const std::uint64_t generation = ++read_generation_;
   timer_.expires_at(deadline);
@@ -136,6 +156,7 @@ asio::awaitable<std::error_code> Driver::read_chunk(Clock::time_point deadline, 
   n = co_await link_->read_some(read_buffer_, ec);
   ++read_generation_;
   timer_.cancel();
+  if (abandoned_) co_return make_error_code(LinkError::down);
   stats_.bytes_received += n;
   if (ec == std::errc::operation_canceled)
     co_return n > 0 ? std::error_code{} : make_error_code(LinkError::timeout);
@@ -170,6 +191,7 @@ asio::awaitable<std::error_code> Driver::drain(std::chrono::milliseconds quiet,
 }
 
 asio::awaitable<std::error_code> Driver::write_line(std::string_view bytes) {
+  if (abandoned_ || !link_) co_return make_error_code(LinkError::down);
   stats_.bytes_sent += bytes.size();
   std::error_code ec;
   co_await link_->write_all(bytes, ec);
@@ -310,8 +332,11 @@ asio::awaitable<std::error_code> Driver::set_speed(int left, int right) {
   BusyGuard guard(busy_);
   const std::array<std::int32_t, 2> args{std::clamp(left, -127, 127), std::clamp(right, -127, 127)};
   const bool stop = args[0] == 0 && args[1] == 0;
-  co_return co_await transact(encode_command('D', args), reply::ack('D'), {}, nullptr,
-                              stop ? Delivery::must_reach : Delivery::answered);
+  if (!stop) wheels_may_turn_ = true;  // even if no answer comes: the command may have arrived
+  const auto ec = co_await transact(encode_command('D', args), reply::ack('D'), {}, nullptr,
+                                    stop ? Delivery::must_reach : Delivery::answered);
+  if (stop && !ec) wheels_may_turn_ = false;
+  co_return ec;
 }
 
 asio::awaitable<std::error_code> Driver::set_counters(std::int32_t left, std::int32_t right) {
@@ -386,8 +411,9 @@ asio::awaitable<Result<EncoderReading>> Driver::read_encoders() {
       have = 2;
     }
     // Counters back near zero after a long way: the robot was reset (its banner was lost).
-    if (largest_step(last_counts_, window[2]) > 10 * small && std::abs(window[2][0]) <= small &&
-        std::abs(window[2][1]) <= small)
+    if (largest_step(last_counts_, window[2]) > 10 * small &&
+        std::abs(std::int64_t{window[2][0]}) <= small &&
+        std::abs(std::int64_t{window[2][1]}) <= small)
       reset_seen_ = true;
     counts = window[2];
     discontinuity = reset_seen_;

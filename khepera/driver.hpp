@@ -85,8 +85,13 @@ class Driver {
 
   // Opens the link now (no backoff wait), drains boot noise, sends D,0,0.
   asio::awaitable<std::error_code> connect();
-  // Closes the link without a word to the robot (callers stop it first).
+  // Closes the link; if a speed was sent and no stop answered since, D,0,0 is written blind
+  // first (callers stop the robot themselves before, as far as the link lets them).
   void close();
+  // From now on every operation fails at once as on a down link, and the one in progress is cut
+  // short: for a program ending before its last command has been answered, so that no
+  // coroutine is left waiting on the driver when it goes.
+  void abandon();
 
   asio::awaitable<std::error_code> set_speed(int left, int right);  // D, clamped to +-127
   asio::awaitable<Result<EncoderReading>> read_encoders();          // H
@@ -159,6 +164,12 @@ class Driver {
   // probe and skips everything up to its reply, so that a late reply with the same letter is
   // never taken for the answer to a later command (the robot answers strictly in order).
   bool out_of_sync_ = false;
+  // A non-zero speed was sent, and no stop has been answered since: a close (a failed link,
+  // the driver's end) first writes D,0,0 blind, for a wire to the robot that may still work.
+  bool wheels_may_turn_ = false;
+  bool abandoned_ = false;
+  // Written blind before closing a link the wheels may be turning on.
+  void last_word();
   std::array<std::int32_t, 2> last_counts_{};
   std::uint64_t read_generation_ = 0;  // guards the deadline timer against stale firings
   std::array<char, 512> read_buffer_{};

@@ -40,6 +40,9 @@ class ByteLink {
   // std::errc::operation_canceled after cancel().
   virtual asio::awaitable<std::size_t> read_some(std::span<char> buffer, std::error_code& ec) = 0;
   virtual asio::awaitable<void> write_all(std::string_view bytes, std::error_code& ec) = 0;
+  // Writes `bytes` now if the link takes them without waiting, else drops them: a last word
+  // before a close (the robot's stop), from a destructor or an error path. Never throws.
+  virtual void write_now(std::string_view bytes) noexcept = 0;
   // Aborts the pending read or write; it completes with operation_canceled.
   virtual void cancel() = 0;
   virtual void close() = 0;

@@ -88,9 +88,9 @@ std::unique_ptr<SerialLink> SerialLink::open(const asio::any_io_executor& ex,
   }
   Fd fd{::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC)};
   if (fd.fd < 0) {
-    ec = errno_code();
-    detail = errno == EBUSY ? with_holders(path) : "cannot open " + path + ": " + ec.message();
-    if (errno == EBUSY) ec = LinkError::in_use;
+    const bool busy = errno == EBUSY;  // read before with_holders() scans /proc
+    ec = busy ? std::error_code(LinkError::in_use) : errno_code();
+    detail = busy ? with_holders(path) : "cannot open " + path + ": " + ec.message();
     return nullptr;
   }
   if (!::isatty(fd.fd)) {
@@ -99,8 +99,9 @@ std::unique_ptr<SerialLink> SerialLink::open(const asio::any_io_executor& ex,
     return nullptr;
   }
   if (::flock(fd.fd, LOCK_EX | LOCK_NB) != 0) {
-    ec = errno == EWOULDBLOCK ? std::error_code(LinkError::in_use) : errno_code();
-    detail = with_holders(path);
+    const bool held = errno == EWOULDBLOCK;
+    ec = held ? std::error_code(LinkError::in_use) : errno_code();
+    detail = held ? with_holders(path) : "cannot lock " + path + ": " + ec.message();
     return nullptr;
   }
   std::optional<termios> saved;
@@ -146,6 +147,10 @@ asio::awaitable<void> SerialLink::write_all(std::string_view bytes, std::error_c
   return detail::write_all_on(port_, bytes, ec);
 }
 
+void SerialLink::write_now(std::string_view bytes) noexcept {
+  if (port_.is_open()) detail::write_now_on(port_.native_handle(), bytes);
+}
+
 void SerialLink::cancel() {
   boost::system::error_code ignored;
   port_.cancel(ignored);
@@ -157,9 +162,9 @@ void SerialLink::close() {
   // open (ours after a reconnect, or another program's) is not refused while a peer such as
   // the emulator still holds the device.
   ::ioctl(port_.native_handle(), TIOCNXCL);
-  // The tty's settings from before open(), put back at once: a close comes after the last
-  // command's reply or its timeout, long after its bytes left at the link's baud.
-  if (saved_) ::tcsetattr(port_.native_handle(), TCSANOW, &*saved_);
+  // The tty's settings from before open(), put back once what was written has gone out at the
+  // link's baud (a stop written just before the close, say).
+  if (saved_) ::tcsetattr(port_.native_handle(), TCSADRAIN, &*saved_);
   boost::system::error_code ignored;
   port_.close(ignored);
 }
@@ -179,6 +184,9 @@ class MemoryLink final : public ByteLink {
   }
   asio::awaitable<void> write_all(std::string_view bytes, std::error_code& ec) override {
     return detail::write_all_on(stream_, bytes, ec);
+  }
+  void write_now(std::string_view bytes) noexcept override {
+    if (stream_.is_open()) detail::write_now_on(stream_.native_handle(), bytes);
   }
   void cancel() override {
     boost::system::error_code ignored;

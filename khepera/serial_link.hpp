@@ -27,6 +27,7 @@ class SerialLink final : public ByteLink {
 
   asio::awaitable<std::size_t> read_some(std::span<char> buffer, std::error_code& ec) override;
   asio::awaitable<void> write_all(std::string_view bytes, std::error_code& ec) override;
+  void write_now(std::string_view bytes) noexcept override;
   void cancel() override;
   void close() override;
   std::string describe() const override;

@@ -77,6 +77,31 @@ double RunLoop::run_time_s() const {
 }
 
 asio::awaitable<void> RunLoop::loop() {
+  // Whatever goes wrong inside (a handler that throws, memory), the run ends failed, the robot
+  // is told to stop and the loop goes on: the coroutine is detached, and nothing else would.
+  for (;;) {
+    std::string what;
+    try {
+      co_await run_until_quit();
+    } catch (const std::exception& e) {
+      what = e.what();
+    }
+    if (what.empty()) break;
+    if (phase_ != Phase::idle) {
+      try {
+        co_await end_run(RunEndKind::failed, "the run loop failed: " + what);
+      } catch (const std::exception&) {
+        phase_ = Phase::idle;  // its end could not be told; the robot was stopped first
+      }
+    }
+    if (quit_) break;
+  }
+  if (driver_.state() == khepera::LinkState::up) co_await stop_robot();
+  finished_ = true;
+  if (on_quit_) std::exchange(on_quit_, nullptr)();
+}
+
+asio::awaitable<void> RunLoop::run_until_quit() {
   co_await driver_.connect();  // a failure is a down link; the idle poll reconnects
   next_tick_ = Clock::now();
   while (!quit_) {
@@ -98,8 +123,6 @@ asio::awaitable<void> RunLoop::loop() {
     if (!quit_) co_await pause();
   }
   if (phase_ != Phase::idle) co_await end_run(RunEndKind::stopped, "the daemon is stopping");
-  if (driver_.state() == khepera::LinkState::up) co_await stop_robot();
-  if (on_quit_) std::exchange(on_quit_, nullptr)();
 }
 
 asio::awaitable<void> RunLoop::pause() {
@@ -107,7 +130,8 @@ asio::awaitable<void> RunLoop::pause() {
   if (phase_ == Phase::running && paused_) {
     // Sleep here, not in the driver's backoff, so that a stop request wakes the loop at once.
     if (stop_request_ || quit_) co_return;
-    const auto due = std::min(driver_.next_connect_at(), paused_at_ + options_.link_loss_timeout);
+    const auto due =
+        std::min(driver_.next_connect_at(), last_good_cycle_ + options_.link_loss_timeout);
     timer_.expires_at(std::max(due, Clock::now() + std::chrono::milliseconds(1)));
     co_await timer_.async_wait(asio::redirect_error(asio::use_awaitable, ignored));
     co_return;
@@ -166,6 +190,7 @@ asio::awaitable<void> RunLoop::start_run() {
   paused_total_ = {};
   t0_ = Clock::now();
   next_tick_ = t0_;
+  last_good_cycle_ = t0_;
   odometry_.reset(pose_of(options_.start_pose));
   phase_ = Phase::running;
   if (ec) {
@@ -236,6 +261,7 @@ asio::awaitable<void> RunLoop::cycle() {
     co_return;
   }
   failed_cycles_ = 0;
+  last_good_cycle_ = Clock::now();
   sample.duration_s = std::chrono::duration<double>(Clock::now() - began).count();
   if (events_.on_cycle) events_.on_cycle(sample);
 }
@@ -255,7 +281,10 @@ asio::awaitable<void> RunLoop::cycle_failed(const char* what, std::error_code ec
     if (events_.on_paused) events_.on_paused("serial link down: " + driver_.last_error());
     co_return;
   }
-  if (++failed_cycles_ >= options_.max_failed_cycles)
+  // Unsure now what the robot heard: stop it first (a stop is written even when no answer comes)
+  // rather than let it drive on at the last speed while the link is judged.
+  if (++failed_cycles_ == 1 && !stop_request_) co_await driver_.set_speed(0, 0);
+  if (failed_cycles_ >= options_.max_failed_cycles)
     co_await end_run(RunEndKind::failed, std::to_string(failed_cycles_) +
                                              " control cycles in a row failed; last: " + what +
                                              ": " + ec.message());
@@ -263,12 +292,13 @@ asio::awaitable<void> RunLoop::cycle_failed(const char* what, std::error_code ec
 
 asio::awaitable<void> RunLoop::paused_cycle() {
   const auto now = Clock::now();
-  if (now - paused_at_ >= options_.link_loss_timeout) {
-    const auto waited_s = std::chrono::duration<double>(now - paused_at_).count();
+  if (now - last_good_cycle_ >= options_.link_loss_timeout) {
+    const auto waited_s = std::chrono::duration<double>(now - last_good_cycle_).count();
     char text[160];
-    std::snprintf(
-        text, sizeof text,
-        "serial link down for %.1f s, longer than serial.link_loss_timeout_s: ", waited_s);
+    std::snprintf(text, sizeof text,
+                  "no control cycle through for %.1f s (the serial link down), longer than "
+                  "serial.link_loss_timeout_s: ",
+                  waited_s);
     co_await end_run(RunEndKind::failed, text + driver_.last_error());
     co_return;
   }

@@ -113,6 +113,8 @@ class RunLoop {
   void shutdown(std::function<void()> done);
 
   bool active() const { return phase_ != Phase::idle; }
+  // The loop's coroutine has returned (after shutdown): nothing of it waits on the io_context.
+  bool finished() const { return finished_; }
   bool paused() const { return paused_; }
   std::uint64_t progress() const { return progress_; }  // loop iterations, for the watchdog
   const khepera::Driver& driver() const { return driver_; }
@@ -122,6 +124,7 @@ class RunLoop {
  private:
   enum class Phase { idle, starting, running };
   asio::awaitable<void> loop();
+  asio::awaitable<void> run_until_quit();
   asio::awaitable<void> start_run();
   asio::awaitable<void> cycle();
   asio::awaitable<void> idle();
@@ -144,6 +147,7 @@ class RunLoop {
   Phase phase_ = Phase::idle;
   std::optional<std::pair<RunEndKind, std::string>> stop_request_;
   bool quit_ = false;
+  bool finished_ = false;
   std::function<void()> on_quit_;
   std::uint64_t progress_ = 0;
   std::uint64_t cycles_ = 0;
@@ -151,6 +155,9 @@ class RunLoop {
   bool paused_ = false;
   int pauses_ = 0;
   std::chrono::steady_clock::time_point paused_at_{};
+  // The last control cycle that went through: serial.link_loss_timeout_s counts from it, so a
+  // link that comes up and fails again at once cannot keep a run going by pausing anew.
+  std::chrono::steady_clock::time_point last_good_cycle_{};
   std::chrono::steady_clock::duration paused_total_{};
   std::chrono::steady_clock::time_point t0_{};
   std::chrono::steady_clock::time_point next_tick_{};

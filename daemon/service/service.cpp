@@ -162,11 +162,24 @@ void Service::shutdown(std::function<void()> done) {
     return;
   }
   loop_->shutdown([this] { finish_shutdown(); });
-  // With the link down the loop may sit in a reconnect backoff: do not wait for it.
-  shutdown_timer_.expires_after(std::chrono::milliseconds(1500));
+  // With the link down the loop may sit in a reconnect backoff: do not wait for it. With it up,
+  // wait as long as a stop may take to be answered or given up (two commands, each with its
+  // retries), at least 1.5 s.
+  const auto& serial = options_.config.serial;
+  shutdown_timer_.expires_after(
+      std::max(std::chrono::milliseconds(1500),
+               std::chrono::milliseconds(2 * (serial.retries + 1) * serial.timeout_ms + 500)));
   shutdown_timer_.async_wait([this](const boost::system::error_code& ec) {
     if (!ec) finish_shutdown();
   });
+}
+
+void Service::abandon_robot() {
+  if (driver_) driver_->abandon();
+}
+
+bool Service::loop_finished() const {
+  return !loop_ || loop_->finished();
 }
 
 void Service::finish_shutdown() {

@@ -69,6 +69,11 @@ class Service final : public RequestHandler {
   // Ends a run (stopped, robot commanded D,0,0, summary written), closes the socket; `done`
   // follows. Safe to call twice.
   void shutdown(std::function<void()> done);
+  // After the io_context has stopped: cuts short a command still waiting on the robot, so that
+  // the run loop's coroutine can finish before the service goes (run the io_context until
+  // loop_finished()).
+  void abandon_robot();
+  bool loop_finished() const;
 
   void on_request(const PeerCredentials& peer, const rpc::Request& request,
                   const Responder& respond) override;

@@ -10,6 +10,7 @@
 #include "config/world.hpp"
 #include "daemon/service/run_loop.hpp"
 #include "daemon/sim_run.hpp"
+#include "driver/scripted_robot.hpp"
 #include "emulator/emulator_thread.hpp"
 #include "khepera/serial_link.hpp"
 
@@ -160,6 +161,114 @@ TEST_F(RunLoopTest, ShutdownEndsTheRunAndStopsTheRobotLast) {
   EXPECT_EQ(end_->kind, RunEndKind::stopped);
   EXPECT_EQ(motion().back(), "D,0,0");
   EXPECT_FALSE(loop_->begin_run());
+}
+
+// The run loop against a scripted robot, for faults the emulator does not make: replies to
+// one command lost while the others come back.
+class ScriptedRunLoop : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    khepera::DriverOptions d;
+    d.timeout = std::chrono::milliseconds(20);
+    d.drain_quiet = std::chrono::milliseconds(5);
+    d.drain_max = std::chrono::milliseconds(50);
+    d.backoff_min = std::chrono::milliseconds(5);
+    d.backoff_max = std::chrono::milliseconds(40);
+    driver_ = std::make_unique<khepera::Driver>(io_.get_executor(), robot_.opener(), d);
+    RunLoopOptions o;
+    o.planner = planner_params(o.robot);
+    o.start_pose = {0.05, 0.05, 0.0};
+    o.lockstep = true;
+    o.step_s = 0.02;
+    o.link_loss_timeout = std::chrono::milliseconds(1000);
+    RunLoopEvents events;
+    events.on_cycle = [this](const CycleSample&) { ++cycles_; };
+    events.on_end = [this](const RunEnd& e) { end_ = e; };
+    loop_ = std::make_unique<RunLoop>(io_.get_executor(), *driver_, o, std::move(events));
+    loop_->start();
+    run_for([this] { return driver_->state() == khepera::LinkState::up; }, 5);
+  }
+  template <class F>
+  bool run_for(F done, int seconds) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+    while (!done() && std::chrono::steady_clock::now() < end)
+      io_.run_for(std::chrono::milliseconds(5));
+    return done();
+  }
+  // A robot standing still in open floor; `mute_n` makes its proximity replies go missing, and
+  // `marginal` all but the first D and H on each connection.
+  std::string answer(const std::string& command) {
+    if (command.empty()) return "";
+    if (robot_.opens != opens_seen_) {
+      opens_seen_ = robot_.opens;
+      d_since_open_ = h_since_open_ = 0;
+    }
+    if (marginal_ && ((command[0] == 'D' && d_since_open_++ > 0) ||
+                      (command[0] == 'H' && h_since_open_++ > 0) || command[0] == 'B'))
+      return "";
+    switch (command[0]) {
+      case 'D':
+      case 'G':
+        return std::string(1, static_cast<char>(command[0] + 32)) + "\r\n";
+      case 'H':
+        return khepera::encode_reply('H', std::array<std::int32_t, 2>{0, 0});
+      case 'N':
+        return mute_n_ ? "" : "n,0,0,0,0,0,0,0,0\r\n";
+      case 'B':
+        return "b,5.01,5.00\r\n";
+    }
+    return "Command not found\r\n";
+  }
+
+  boost::asio::io_context io_;
+  bool mute_n_ = false;
+  bool marginal_ = false;
+  int opens_seen_ = 0, d_since_open_ = 0, h_since_open_ = 0;
+  testing::ScriptedRobot robot_{io_, [this](const std::string& c) { return answer(c); }};
+  std::unique_ptr<khepera::Driver> driver_;
+  std::unique_ptr<RunLoop> loop_;
+  int cycles_ = 0;
+  std::optional<RunEnd> end_;
+};
+
+// A cycle that fails with the link still up (its proximity reply lost) is followed by a stop,
+// before anything else moves: the robot was driving on at its last speed while the link was
+// judged (some 10 cm at the defaults before it was declared down).
+TEST_F(ScriptedRunLoop, AFailedCycleStopsTheRobotAtOnce) {
+  ASSERT_TRUE(loop_->begin_run());
+  ASSERT_TRUE(run_for([this] { return cycles_ >= 20; }, 10));
+  const std::size_t from = robot_.received.size();
+  mute_n_ = true;
+  ASSERT_TRUE(run_for([this, from] { return robot_.received.size() > from + 12; }, 10));
+  const std::vector<std::string> sent(robot_.received.begin() + static_cast<long>(from),
+                                      robot_.received.end());
+  const auto first_n = std::find(sent.begin(), sent.end(), "N");
+  ASSERT_NE(first_n, sent.end());
+  const auto next_d =
+      std::find_if(first_n, sent.end(), [](const std::string& c) { return c.starts_with("D"); });
+  std::string all;
+  for (const auto& c : sent) all += c + " ";
+  SCOPED_TRACE(all);
+  // The failed N's retries (each after a B probe), then the stop, before the next cycle's H.
+  const auto next_h = std::find(first_n, sent.end(), "H");
+  ASSERT_NE(next_d, sent.end());
+  EXPECT_EQ(*next_d, "D,0,0");
+  EXPECT_LT(next_d - sent.begin(), next_h - sent.begin()) << "the stop comes before the next cycle";
+  loop_->request_stop(RunEndKind::stopped, "test");
+  run_for([this] { return end_.has_value(); }, 10);
+}
+
+// A link that comes back and fails again at once (a marginal cable: short replies through, long
+// ones garbled) pauses the run anew each time; serial.link_loss_timeout_s counts from the last
+// cycle that went through, so the run still ends.
+TEST_F(ScriptedRunLoop, ALinkThatKeepsFailingAfterEachReconnectEndsTheRunAtItsTimeout) {
+  ASSERT_TRUE(loop_->begin_run());
+  ASSERT_TRUE(run_for([this] { return cycles_ >= 5; }, 10));
+  marginal_ = true;  // each reconnect's D and H go through, nothing after them
+  ASSERT_TRUE(run_for([this] { return end_.has_value(); }, 15)) << "the run never ended";
+  EXPECT_EQ(end_->kind, RunEndKind::failed);
+  EXPECT_NE(end_->reason.find("serial.link_loss_timeout_s"), std::string::npos) << end_->reason;
+  EXPECT_GE(end_->pauses, 2) << "the link came back in between";
 }
 
 }  // namespace

@@ -285,6 +285,41 @@ TEST_F(DriverFixture, AStopIsWrittenEvenWhenNoReplyComesBack) {
   EXPECT_NE(driver.last_error().find("scripted robot"), std::string::npos) << driver.last_error();
 }
 
+// Replies lost while commands still reach the robot: the link given up on, the wheels turning
+// at the last speed. The driver's last word on that link is a stop, written blind.
+TEST_F(DriverFixture, ALinkGivenUpOnWhileTheWheelsTurnGetsABlindStop) {
+  ASSERT_FALSE(connect());
+  ASSERT_FALSE(testing::run(io, driver.set_speed(40, 40)));
+  script = [this](const std::string& c) { return c == "N" ? std::string() : (*good)(c); };
+  for (int i = 0; i < fast_options().down_after_failures; ++i)
+    EXPECT_TRUE(testing::run(io, driver.read_proximity()).error);
+  ASSERT_EQ(driver.state(), LinkState::down);
+  io.run_for(20ms);  // the robot's side reads what came before the close
+  ASSERT_FALSE(robot.received.empty());
+  EXPECT_EQ(robot.received.back(), "D,0,0");
+}
+
+// The driver's end (a daemon exiting, say) with the wheels turning: a stop, written blind. Not
+// once a stop has been answered.
+TEST_F(DriverFixture, ADriverThatGoesWhileTheWheelsTurnStopsThemFirst) {
+  for (const bool stopped_first : {false, true}) {
+    ScriptedRobot other(io, [this](const std::string& c) { return (*good)(c); });
+    {
+      Driver d(io.get_executor(), other.opener(), fast_options());
+      ASSERT_FALSE(testing::run(io, d.connect()));
+      ASSERT_FALSE(testing::run(io, d.set_speed(-30, 30)));
+      if (stopped_first) {
+        ASSERT_FALSE(testing::run(io, d.set_speed(0, 0)));
+      }
+    }
+    io.run_for(20ms);
+    // Connect's stop, then the blind one or the answered one, and no other.
+    EXPECT_EQ(std::count(other.received.begin(), other.received.end(), "D,0,0"), 2)
+        << (stopped_first ? "stopped first" : "turning");
+    EXPECT_EQ(other.received.back(), "D,0,0");
+  }
+}
+
 TEST_F(DriverFixture, SpeedsAreClampedToTheProtocolRange) {
   ASSERT_FALSE(connect());
   ASSERT_FALSE(testing::run(io, driver.set_speed(500, -500)));
