@@ -71,8 +71,8 @@ class CoverageMap {
   // settings_problem() or a wrong reference type.
   CoverageMap(const MapSettings& settings, const cv::Mat& reference);
 
-  // One frame of the reference's size: CV_8UC3 BGR, or CV_8UC1 already luma (a camera's YUYV Y
-  // plane). Throws std::invalid_argument on another size or type.
+  // One frame of the reference's size: CV_8UC3 BGR, or CV_8UC1 already luma (a YUYV camera's,
+  // yuyv_luma). Throws std::invalid_argument on another size or type.
   void add_frame(const cv::Mat& frame);
   // Forgets the coverage (a new run); keeps the reference and the obstacles.
   void clear();

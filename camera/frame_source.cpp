@@ -1,6 +1,5 @@
 #include "camera/frame_source.hpp"
 
-#include <array>
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -8,28 +7,14 @@
 #include <opencv2/videoio.hpp>
 #include <stdexcept>
 
-#include "camera/coverage_map.hpp"
-
 namespace coverd::camera {
 
 void yuyv_luma(const cv::Mat& yuyv, cv::Mat& out) {
-  // The table is OpenCV's own conversion of a grey ramp (U = V = 128) put through eq. (1): it
-  // agrees with a reference converted to colour to the last level, whatever OpenCV rounds.
-  static const cv::Mat table = [] {
-    cv::Mat ramp(1, 256, CV_8UC2);
-    for (int y = 0; y < 256; ++y) ramp.at<cv::Vec2b>(0, y) = {static_cast<std::uint8_t>(y), 128};
-    cv::Mat bgr;
-    cv::cvtColor(ramp, bgr, cv::COLOR_YUV2BGR_YUYV);
-    cv::Mat lut(1, 256, CV_8UC1);
-    for (int y = 0; y < 256; ++y) {
-      const cv::Vec3b p = bgr.at<cv::Vec3b>(0, y);
-      lut.at<std::uint8_t>(0, y) = luma(p[0], p[1], p[2]);
-    }
-    return lut;
-  }();
-  cv::Mat y;
-  cv::extractChannel(yuyv, y, 0);
-  cv::LUT(y, table, out);
+  // Through colour, as a reference is: the one way that agrees where the colour clips (a vivid
+  // red block's edge). Two conversions of a 640 x 480 frame, about a millisecond.
+  cv::Mat bgr;
+  cv::cvtColor(yuyv, bgr, cv::COLOR_YUV2BGR_YUYV);
+  cv::cvtColor(bgr, out, cv::COLOR_BGR2GRAY);
 }
 
 struct FileSource::Impl {

@@ -30,8 +30,8 @@ struct ReadResult {
 class FrameSource {
  public:
   virtual ~FrameSource() = default;
-  // The next frame: CV_8UC3 BGR, or CV_8UC1 luma (a camera's YUYV Y plane on eq. (1)'s scale,
-  // yuyv_luma). Blocks at most the source's read timeout.
+  // The next frame: CV_8UC3 BGR, or CV_8UC1 luma (a YUYV camera's, yuyv_luma). Blocks at most the
+  // source's read timeout.
   virtual ReadResult read(cv::Mat& out) = 0;
   // The next frame in colour (CV_8UC3 BGR), for a reference image, whose red pixels are the
   // obstacles: a source that delivers luma to save work converts or decodes this one in full.
@@ -92,17 +92,17 @@ struct V4l2Settings {
   int width = 640;                    // camera.width
   int height = 480;                   // camera.height
   double fps = 25;                    // camera.fps
-  std::string pixel_format = "YUYV";  // camera.pixel_format: YUYV (luma used as is) or MJPG
+  std::string pixel_format = "YUYV";  // camera.pixel_format: YUYV (luma, yuyv_luma) or MJPG
   int read_timeout_ms = 2000;         // camera.read_timeout_ms
   int retry_ms = 1000;                // camera.retry_ms: wait before reopening a lost device
 };
 
-// A V4L2 camera (cv::CAP_V4L2). A capture thread opens the device, reads frames into a one-slot
-// A YUYV frame's (CV_8UC2) luma, CV_8UC1, on eq. (1)'s scale: its Y plane taken from video range
-// (16..235) to the full range, as cv::COLOR_YUV2BGR_YUYV does, so that it matches the luma of a
-// reference read from the same camera in colour (the raw Y differs by up to 20 levels).
+// A YUYV frame's (CV_8UC2) luma, CV_8UC1: eq. (1) of its colour (cv::COLOR_YUV2BGR_YUYV), the
+// luma of a reference read from the same camera in colour to the level. The raw Y plane is not:
+// it is in video range (16..235), up to 20 levels off, and more where the colour clips.
 void yuyv_luma(const cv::Mat& yuyv, cv::Mat& out);
 
+// A V4L2 camera (cv::CAP_V4L2). A capture thread opens the device, reads frames into a one-slot
 // mailbox and, when the device fails or goes away, closes it and reopens it every retry_ms.
 // read() waits up to read_timeout_ms for a frame newer than the last one it returned, so an
 // unplugged or stalled camera is reported ("unavailable", with the reason) instead of hanging the

@@ -57,7 +57,7 @@ struct V4l2Source::Impl {
       } catch (const cv::Exception& e) {
         why = e.err;
       }
-      // YUYV without conversion comes as CV_8UC2 (posted as it is: the reader takes its Y plane,
+      // YUYV without conversion comes as CV_8UC2 (posted as it is: the reader takes its luma,
       // or converts it to colour for a reference), MJPG decoded to BGR. Anything else (a raw
       // buffer OpenCV hands over after falling back to another format) is refused.
       const int expected = settings.pixel_format == "YUYV" ? CV_8UC2 : CV_8UC3;
@@ -90,12 +90,15 @@ struct V4l2Source::Impl {
       capture.set(cv::CAP_PROP_FPS, s.fps);
       // OpenCV falls back to another format, silently, when the camera refuses this one.
       const int got = static_cast<int>(capture.get(cv::CAP_PROP_FOURCC));
-      if (got != fourcc(s.pixel_format)) {
+      // Some cameras' Motion-JPEG is V4L2's "JPEG": the same frames to OpenCV.
+      const bool same =
+          got == fourcc(s.pixel_format) || (s.pixel_format == "MJPG" && got == fourcc("JPEG"));
+      if (!same) {
         capture.release();
         return s.device + ": the camera gives " + fourcc_text(got) + ", not the configured " +
                s.pixel_format + " (camera.pixel_format)";
       }
-      // Raw YUYV: the Y plane is the luma the pipeline wants; no colour conversion.
+      // Raw YUYV, converted by the reader (yuyv_luma, or to colour for a reference).
       if (s.pixel_format == "YUYV") capture.set(cv::CAP_PROP_CONVERT_RGB, 0);
       const int w = static_cast<int>(capture.get(cv::CAP_PROP_FRAME_WIDTH));
       const int h = static_cast<int>(capture.get(cv::CAP_PROP_FRAME_HEIGHT));
@@ -140,7 +143,7 @@ struct V4l2Source::Impl {
 
   // Caller's side: a frame newer than the last taken, or why there is none. Waits for a new
   // frame or a new failure, so a caller retrying on a missing device is paced by retry_ms.
-  // A YUYV frame is handed over as its Y plane on eq. (1)'s scale, or in colour; converted
+  // A YUYV frame is handed over as its luma (yuyv_luma), or in colour; converted
   // after the mailbox is let go, so the capture thread never waits on it.
   ReadResult take(cv::Mat& out, bool colour) {
     std::unique_lock lock(mutex);

@@ -3,6 +3,7 @@
 // vocabulary (EOF, EIO and ENXIO all mean the other side is gone).
 
 #include <poll.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <boost/asio/read.hpp>
@@ -33,7 +34,9 @@ inline void write_now_on(int fd, std::string_view bytes) noexcept {
   if (fd < 0) return;
   pollfd p{fd, POLLOUT, 0};
   if (::poll(&p, 1, 0) != 1 || (p.revents & POLLOUT) == 0) return;
-  [[maybe_unused]] const ssize_t n = ::write(fd, bytes.data(), bytes.size());
+  // send() where the link is a socket (no SIGPIPE from a peer gone), write() on a tty.
+  ssize_t n = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+  if (n < 0 && errno == ENOTSOCK) n = ::write(fd, bytes.data(), bytes.size());
 }
 
 template <class Stream>

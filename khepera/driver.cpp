@@ -45,6 +45,7 @@ void Driver::last_word() {
 void Driver::abandon() {
   abandoned_ = true;
   last_word();
+  wheels_may_turn_ = false;  // said once; the closes that follow need not say it again
   timer_.cancel();
   if (link_) link_->cancel();
 }

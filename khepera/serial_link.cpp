@@ -163,8 +163,12 @@ void SerialLink::close() {
   // the emulator still holds the device.
   ::ioctl(port_.native_handle(), TIOCNXCL);
   // The tty's settings from before open(), put back once what was written has gone out at the
-  // link's baud (a stop written just before the close, say).
-  if (saved_) ::tcsetattr(port_.native_handle(), TCSADRAIN, &*saved_);
+  // link's baud (a stop written just before the close, say), or after 100 ms: an adapter that
+  // no longer sends must not hold the daemon (TCSADRAIN would wait for ever).
+  const int fd = port_.native_handle();
+  for (int i = 0, queued = 0; i < 20 && ::ioctl(fd, TIOCOUTQ, &queued) == 0 && queued > 0; ++i)
+    ::usleep(5000);
+  if (saved_) ::tcsetattr(fd, TCSANOW, &*saved_);
   boost::system::error_code ignored;
   port_.close(ignored);
 }

@@ -1,5 +1,7 @@
 #include "daemon/service/run_loop.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <boost/asio/post.hpp>
 #include <cstdio>
 
@@ -79,14 +81,15 @@ double RunLoop::run_time_s() const {
 asio::awaitable<void> RunLoop::loop() {
   // Whatever goes wrong inside (a handler that throws, memory), the run ends failed, the robot
   // is told to stop and the loop goes on: the coroutine is detached, and nothing else would.
-  for (;;) {
+  for (bool first = true;; first = false) {
     std::string what;
     try {
-      co_await run_until_quit();
+      co_await run_until_quit(first);
     } catch (const std::exception& e) {
       what = e.what();
     }
     if (what.empty()) break;
+    spdlog::error("run loop: {}", what);
     if (phase_ != Phase::idle) {
       try {
         co_await end_run(RunEndKind::failed, "the run loop failed: " + what);
@@ -95,14 +98,23 @@ asio::awaitable<void> RunLoop::loop() {
       }
     }
     if (quit_) break;
+    // A fault that comes back at once must not spin the loop: a second before going on.
+    timer_.expires_after(std::chrono::seconds(1));
+    boost::system::error_code ignored;
+    co_await timer_.async_wait(asio::redirect_error(asio::use_awaitable, ignored));
   }
-  if (driver_.state() == khepera::LinkState::up) co_await stop_robot();
+  try {
+    if (driver_.state() == khepera::LinkState::up) co_await stop_robot();
+  } catch (const std::exception& e) {
+    spdlog::error("run loop: the last stop: {}", e.what());
+  }
   finished_ = true;
   if (on_quit_) std::exchange(on_quit_, nullptr)();
 }
 
-asio::awaitable<void> RunLoop::run_until_quit() {
-  co_await driver_.connect();  // a failure is a down link; the idle poll reconnects
+asio::awaitable<void> RunLoop::run_until_quit(bool first) {
+  // A failure is a down link; the idle poll reconnects (with its backoff, after a restart).
+  if (first) co_await driver_.connect();
   next_tick_ = Clock::now();
   while (!quit_) {
     ++progress_;
@@ -267,6 +279,11 @@ asio::awaitable<void> RunLoop::cycle() {
 }
 
 asio::awaitable<void> RunLoop::cycle_failed(const char* what, std::error_code ec) {
+  // Unsure now what the robot heard: stop it first (a stop is written even when no answer comes)
+  // rather than let it drive on at the last speed while the link is judged. The stop may itself
+  // take the link down, which is then handled below.
+  if (driver_.state() == khepera::LinkState::up && ++failed_cycles_ == 1 && !stop_request_)
+    co_await driver_.set_speed(0, 0);
   if (driver_.state() == khepera::LinkState::down) {
     if (options_.on_link_loss == LinkLossPolicy::fail) {
       co_await end_run(RunEndKind::failed, "serial link down: " + driver_.last_error() +
@@ -281,9 +298,6 @@ asio::awaitable<void> RunLoop::cycle_failed(const char* what, std::error_code ec
     if (events_.on_paused) events_.on_paused("serial link down: " + driver_.last_error());
     co_return;
   }
-  // Unsure now what the robot heard: stop it first (a stop is written even when no answer comes)
-  // rather than let it drive on at the last speed while the link is judged.
-  if (++failed_cycles_ == 1 && !stop_request_) co_await driver_.set_speed(0, 0);
   if (failed_cycles_ >= options_.max_failed_cycles)
     co_await end_run(RunEndKind::failed, std::to_string(failed_cycles_) +
                                              " control cycles in a row failed; last: " + what +

@@ -9,9 +9,10 @@
 //
 // Link loss during a run (on_link_loss): "fail" ends the run at once; "pause" (the default)
 // holds it, planner and odometry untouched, while the driver reconnects (its first command on
-// the new link is D,0,0, so the robot is at rest before anything else), then resumes it; a
-// pause longer than link_loss_timeout fails the run. Run time (t_s) does not advance while
-// paused.
+// the new link is D,0,0, so the robot is at rest before anything else), then resumes it; when
+// no cycle has gone through for link_loss_timeout (counted across pauses) the run fails. A
+// cycle that fails with the link still up is followed by D,0,0. Run time (t_s) does not
+// advance while paused.
 //
 // Pacing: realtime, a cycle every period_s of robot time, i.e. period_s / speedup of wall
 // time, with t_s the wall time since the start times speedup; lockstep (an emulator that
@@ -124,7 +125,7 @@ class RunLoop {
  private:
   enum class Phase { idle, starting, running };
   asio::awaitable<void> loop();
-  asio::awaitable<void> run_until_quit();
+  asio::awaitable<void> run_until_quit(bool first);
   asio::awaitable<void> start_run();
   asio::awaitable<void> cycle();
   asio::awaitable<void> idle();

@@ -449,8 +449,8 @@ void Service::on_robot_reset(const std::string& message) {
 
 void Service::on_run_paused(const std::string& reason) {
   if (!run_) return;
-  spdlog::warn("run {} paused: {}; waiting up to {} s for the link", run_->id, reason,
-               options_.config.serial.link_loss_timeout_s);
+  spdlog::warn("run {} paused: {}; it fails if no control cycle goes through for {} s", run_->id,
+               reason, options_.config.serial.link_loss_timeout_s);
   json m = metrics_params(run_->last.value_or(CycleSample{}), "paused");
   m["reason"] = reason;
   publish(Topic::metrics, "metrics", m);

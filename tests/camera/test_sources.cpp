@@ -176,33 +176,28 @@ TEST(Renderer, RejectsCornersOutsideTheFrame) {
 }
 
 // A YUYV camera's frames and a reference read from it in colour are on one luma scale: the raw Y
-// plane (video range) was up to 20 levels off the reference's, so a still floor differed from
-// itself by more than a low camera.threshold.
+// plane (video range) was up to 20 levels off the reference's, more where the colour clips, so
+// a still floor differed from itself by more than a low camera.threshold.
 TEST(Yuyv, TheLumaOfAFrameMatchesTheLumaOfTheSameFrameInColour) {
-  cv::Mat yuyv(4, 256, CV_8UC2);
+  cv::Mat yuyv(6, 256, CV_8UC2);
   for (int r = 0; r < yuyv.rows; ++r)
     for (int c = 0; c < yuyv.cols; ++c) {
-      // Row 0 grey; the others with chroma (U on even pixels, V on odd ones, as YUYV pairs them).
-      const int chroma = r == 0 ? 128 : (c % 2 == 0 ? 90 + 30 * r : 200 - 25 * r);
+      // Row 0 grey; the others with chroma, up to vivid colours that clip (U on even pixels,
+      // V on odd ones, as YUYV pairs them).
+      const int chroma = r == 0 ? 128 : (c % 2 == 0 ? 20 + 40 * r : 250 - 45 * r);
       yuyv.at<cv::Vec2b>(r, c) = {static_cast<std::uint8_t>(c), static_cast<std::uint8_t>(chroma)};
     }
   cv::Mat luma_plane, bgr;
   yuyv_luma(yuyv, luma_plane);
   cv::cvtColor(yuyv, bgr, cv::COLOR_YUV2BGR_YUYV);
   ASSERT_EQ(luma_plane.type(), CV_8UC1);
-  int worst_grey = 0, worst = 0;
+  int worst = 0;
   for (int r = 0; r < yuyv.rows; ++r)
     for (int c = 0; c < yuyv.cols; ++c) {
       const cv::Vec3b p = bgr.at<cv::Vec3b>(r, c);
-      const int y = luma_plane.at<std::uint8_t>(r, c);
-      // Colours the conversion clips (saturated R, G or B) lose luma there: not compared.
-      if (p[0] == 0 || p[0] == 255 || p[1] == 0 || p[1] == 255 || p[2] == 0 || p[2] == 255)
-        continue;
-      const int d = std::abs(y - luma(p[0], p[1], p[2]));
-      (r == 0 ? worst_grey : worst) = std::max(r == 0 ? worst_grey : worst, d);
+      worst = std::max(worst, std::abs(luma_plane.at<std::uint8_t>(r, c) - luma(p[0], p[1], p[2])));
     }
-  EXPECT_EQ(worst_grey, 0);
-  EXPECT_LE(worst, 2);
+  EXPECT_EQ(worst, 0);
   EXPECT_EQ(luma_plane.at<std::uint8_t>(0, 16), 0);     // video black
   EXPECT_EQ(luma_plane.at<std::uint8_t>(0, 235), 255);  // video white
 }

@@ -19,6 +19,17 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// As the daemon ends: the loop told to quit, the driver abandoned, the io_context run until the
+// loop's coroutine has returned, so that none of its frames outlives the driver.
+void finish_loop(boost::asio::io_context& io, RunLoop& loop, khepera::Driver& driver) {
+  loop.shutdown([] {});
+  driver.abandon();
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (!loop.finished() && std::chrono::steady_clock::now() < end)
+    io.run_for(std::chrono::milliseconds(5));
+  EXPECT_TRUE(loop.finished()) << "the run loop did not finish once the driver was abandoned";
+}
+
 class RunLoopTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -55,6 +66,7 @@ class RunLoopTest : public ::testing::Test {
     run_until([this] { return driver_->state() == khepera::LinkState::up; });
   }
   void TearDown() override {
+    finish_loop(io_, *loop_, *driver_);
     loop_.reset();
     driver_.reset();
     emulator_->stop();
@@ -188,6 +200,7 @@ class ScriptedRunLoop : public ::testing::Test {
     loop_->start();
     run_for([this] { return driver_->state() == khepera::LinkState::up; }, 5);
   }
+  void TearDown() override { finish_loop(io_, *loop_, *driver_); }
   template <class F>
   bool run_for(F done, int seconds) {
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);

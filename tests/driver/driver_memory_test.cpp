@@ -320,6 +320,33 @@ TEST_F(DriverFixture, ADriverThatGoesWhileTheWheelsTurnStopsThemFirst) {
   }
 }
 
+// A program ending mid-command (the robot silent, seconds of timeouts and retries to go): the
+// command in flight is cut short and every later one fails at once, with the wheels told to
+// stop, so nothing is left waiting on the driver when it goes.
+TEST_F(DriverFixture, AbandonCutsTheCommandInFlightShort) {
+  auto slow = fast_options();
+  slow.timeout = 2s;
+  ScriptedRobot silent(
+      io, [this](const std::string& c) { return c.starts_with("D") ? (*good)(c) : ""; });
+  Driver d(io.get_executor(), silent.opener(), slow);
+  ASSERT_FALSE(testing::run(io, d.connect()));
+  ASSERT_FALSE(testing::run(io, d.set_speed(20, 20)));
+  std::optional<std::error_code> result;
+  asio::co_spawn(io, d.read_proximity(),
+                 [&](std::exception_ptr, Result<std::array<int, 8>> r) { result = r.error; });
+  io.restart();
+  io.run_for(50ms);
+  ASSERT_FALSE(result) << "the silent robot answered";
+  const auto t0 = std::chrono::steady_clock::now();
+  d.abandon();
+  while (!result && std::chrono::steady_clock::now() - t0 < 1s) io.run_for(5ms);
+  ASSERT_TRUE(result) << "still waiting on the robot";
+  EXPECT_EQ(*result, LinkError::down);
+  EXPECT_EQ(testing::run(io, d.read_encoders()).error, LinkError::down);
+  io.run_for(20ms);
+  EXPECT_EQ(silent.received.back(), "D,0,0") << "the wheels were turning";
+}
+
 TEST_F(DriverFixture, SpeedsAreClampedToTheProtocolRange) {
   ASSERT_FALSE(connect());
   ASSERT_FALSE(testing::run(io, driver.set_speed(500, -500)));
