@@ -110,7 +110,7 @@ std::vector<std::uint8_t> map_png_within(const CoverageMap& map, std::size_t max
   }
 }
 
-void write_map_png(const CoverageMap& map, const std::string& file) {
+void write_map_png(const CoverageMap& map, const std::string& file, mode_t mode) {
   // Whole or not at all: encoded first, written beside the file, then renamed over it, so that
   // a reader (or a kill) never meets part of an image.
   const std::string ext = std::filesystem::path(file).extension().string();
@@ -126,7 +126,7 @@ void write_map_png(const CoverageMap& map, const std::string& file) {
                              (why.empty() ? "not as an image (is its extension .png?)" : why));
   }
   const std::string_view data(reinterpret_cast<const char*>(bytes.data()), bytes.size());
-  if (const std::error_code ec = files::write_file_atomically(file, data)) {
+  if (const std::error_code ec = files::write_file_atomically(file, data, mode)) {
     const std::string why = why_unwritable(file);
     throw std::runtime_error("cannot write " + file + ": " + (why.empty() ? ec.message() : why));
   }

@@ -3,6 +3,8 @@
 // and missed floor in three distinct colours, with a caption strip below giving C and A_t, A_o,
 // A_r and a legend. For `coverd measure --map-out`, run records' map.png and the socket's `map`.
 
+#include <sys/types.h>
+
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <string>
@@ -33,9 +35,10 @@ std::vector<std::uint8_t> map_png(const CoverageMap& map, int shrink = 1);
 inline constexpr int kMinShrunkSidePx = 64;
 std::vector<std::uint8_t> map_png_within(const CoverageMap& map, std::size_t max_bytes,
                                          int& shrink);
-// Writes map_image() to `file` (format from its extension). Throws std::runtime_error naming the
-// file when it cannot be encoded or written.
-void write_map_png(const CoverageMap& map, const std::string& file);
+// Writes map_image() to `file` (format from its extension), whole or not at all; `mode` for a new
+// file, before the umask. Throws std::runtime_error naming the file when it cannot be encoded or
+// written.
+void write_map_png(const CoverageMap& map, const std::string& file, mode_t mode = 0666);
 // Why `file` cannot be written ("No such file or directory", ...), or "" when it can; the file
 // is left as it was (a probe that created it removes it).
 std::string why_unwritable(const std::string& file);

@@ -392,6 +392,8 @@ asio::awaitable<Result<EncoderReading>> Driver::read_encoders() {
       if (reads == 6) {
         ++stats_.rejected_encoder_reads;
         ++stats_.failures;
+        last_error_ = opener_->describe() + ": H: the encoder counts jumped by more than " +
+                      std::to_string(small) + " pulses and no two readings after agreed";
         result.error = make_error_code(CodecError::number_out_of_range);
         co_return result;
       }

@@ -13,6 +13,7 @@
 #include "camera/renderer.hpp"
 #include "camera/setup.hpp"
 #include "config/error.hpp"
+#include "daemon/service/records.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -341,7 +342,7 @@ void CameraFeed::execute(Command& c) {
         why = "no coverage map: the camera did not run";
       } else if (!c.path.empty()) {
         try {
-          camera::write_map_png(*map_, c.path);
+          camera::write_map_png(*map_, c.path, kRecordFileMode);  // a run record's map
         } catch (const std::exception& e) {
           why = e.what();
         }
@@ -418,8 +419,10 @@ void CameraFeed::thread_main() {
             set_link(true, source_ ? source_->describe() : options_.config.camera.source);
           }
         } catch (const std::exception& e) {
+          const auto& cam = options_.config.camera;
           unmappable_ =
-              options_.config.camera.source + ": a frame the map cannot take: " + e.what();
+              cam.source + ": a frame the map cannot take: " + e.what() +
+              (cam.reference.empty() ? std::string() : " (camera.reference " + cam.reference + ")");
           set_link(false, unmappable_);
         }
       }

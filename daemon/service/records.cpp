@@ -20,9 +20,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// A run's files are the lab's own: not for every user on the machine.
-constexpr mode_t kRecordMode = 0640;
-
 std::error_code last_error() {
   return {errno, std::system_category()};
 }
@@ -77,7 +74,7 @@ std::string utc_timestamp() {
 }
 
 std::error_code JsonLines::open(const fs::path& path) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, kRecordMode);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, kRecordFileMode);
   if (fd < 0) return last_error();
   fd_.reset(fd);
   struct stat st {};
@@ -157,7 +154,7 @@ std::vector<std::string> RunRecords::mark_interrupted() {
       }
     } catch (const json::exception&) {
     }
-    if (!files::write_file_atomically(summary_path, rpc::dump(s) + "\n", kRecordMode))
+    if (!files::write_file_atomically(summary_path, rpc::dump(s) + "\n", kRecordFileMode))
       marked.push_back(id);
   }
   std::sort(marked.begin(), marked.end());
@@ -197,7 +194,7 @@ std::error_code RunRecords::create(const std::string& name, const json& first_su
     return error;
   };
   if ((ec = files::write_file_atomically(folder / "summary.json", rpc::dump(summary) + "\n",
-                                         kRecordMode)))
+                                         kRecordFileMode)))
     return fail(ec, "cannot write " + (folder / "summary.json").string());
   run_files.dir = folder;
   for (auto [lines, file] : {std::pair{&run_files.metrics, "metrics.jsonl"},
@@ -212,7 +209,7 @@ std::error_code RunRecords::create(const std::string& name, const json& first_su
 
 std::error_code RunRecords::write_summary(const std::string& id, const json& summary) {
   return files::write_file_atomically(dir_ / id / "summary.json", rpc::dump(summary) + "\n",
-                                      kRecordMode);
+                                      kRecordFileMode);
 }
 
 std::vector<std::string> RunRecords::ids() const {

@@ -16,6 +16,8 @@
 // Expected failures (a full disk, a folder that is not writable) are values, not exceptions.
 // Thread-bound: used by the io_context's thread only.
 
+#include <sys/types.h>
+
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -42,6 +44,10 @@ class JsonLines {
   files::UniqueFd fd_;
   off_t size_ = 0;  // bytes of whole lines
 };
+
+// A run's files are the lab's own, not for every user on the machine: every file of a record
+// (map.png too, which the camera thread writes) is created with this mode.
+inline constexpr mode_t kRecordFileMode = 0640;
 
 // The time now in UTC, as "2026-12-15T12:54:01Z".
 std::string utc_timestamp();

@@ -194,7 +194,11 @@ asio::awaitable<void> RunLoop::idle() {
 
 asio::awaitable<void> RunLoop::start_run() {
   std::error_code ec = co_await driver_.set_speed(0, 0);
-  if (!ec) ec = co_await driver_.set_counters(0, 0);
+  const char* failed = "cannot stop the robot before the run";
+  if (!ec) {
+    ec = co_await driver_.set_counters(0, 0);
+    failed = "cannot reset the robot's counters";
+  }
   cycles_ = 0;
   failed_cycles_ = 0;
   paused_ = false;
@@ -206,8 +210,7 @@ asio::awaitable<void> RunLoop::start_run() {
   odometry_.reset(pose_of(options_.start_pose));
   phase_ = Phase::running;
   if (ec) {
-    co_await end_run(RunEndKind::failed,
-                     "cannot reset the robot's counters: " + driver_.last_error());
+    co_await end_run(RunEndKind::failed, std::string(failed) + ": " + driver_.last_error());
     co_return;
   }
   std::string why;

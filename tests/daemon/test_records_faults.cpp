@@ -277,6 +277,12 @@ TEST(RecordsFaults, TheRunsEndIsAnnouncedOnceItsRecordIsComplete) {
     ASSERT_EQ(error_code(client.call("stop")), 0);
     EXPECT_EQ(read_json(folder / "summary.json")["state"], "stopped");
     EXPECT_TRUE(fs::is_regular_file(folder / "map.png"));
+    // Every file of the record is the lab's own, the map the camera thread wrote too.
+    for (const char* file : {"summary.json", "metrics.jsonl", "map.png"})
+      EXPECT_EQ(fs::status(folder / file).permissions() &
+                    (fs::perms::group_write | fs::perms::others_all),
+                fs::perms::none)
+          << file;
     for (;;) {
       auto e = watcher.next_event("run", std::chrono::seconds(10));
       ASSERT_TRUE(e);
