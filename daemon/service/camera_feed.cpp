@@ -326,6 +326,8 @@ void CameraFeed::execute(Command& c) {
       std::string why = begin_map();
       run_active_ = why.empty();
       map_shrink_ = 1;
+      ++runs_begun_;
+      png_cache_.reset();
       next_sim_t_ = 0.0;
       if (run_active_) post_areas();
       if (c.done)
@@ -375,10 +377,15 @@ void CameraFeed::execute(Command& c) {
       int shrink = map_shrink_;
       if (!map_) {
         why = "no run has started since the daemon started";
+      } else if (png_cache_ && png_cache_->run == runs_begun_ &&
+                 png_cache_->frames == map_->frames() && png_cache_->max_bytes == c.max_bytes) {
+        png = png_cache_->png;
+        shrink = png_cache_->shrink;
       } else {
         try {
           png = camera::map_png_within(*map_, c.max_bytes, shrink);
           map_shrink_ = shrink;
+          png_cache_ = PngCache{runs_begun_, map_->frames(), c.max_bytes, shrink, png};
         } catch (const std::exception& e) {
           why = e.what();
         }

@@ -116,6 +116,17 @@ class CameraFeed final : public CoverageFeed {
   std::unique_ptr<camera::Renderer> renderer_;
   std::unique_ptr<camera::CoverageMap> map_;
   int map_shrink_ = 1;  // the map reply's last shrink: where this run's next one begins
+  // The last map PNG, answered again while the map has taken no frame since: many pages
+  // polling /map.png (or a client asking in a loop) cost one encoding a frame, not one each.
+  struct PngCache {
+    std::uint64_t run = 0;
+    std::size_t frames = 0;
+    std::size_t max_bytes = 0;
+    int shrink = 1;
+    std::vector<unsigned char> png;
+  };
+  std::optional<PngCache> png_cache_;
+  std::uint64_t runs_begun_ = 0;
   cv::Mat captured_reference_;
   cv::Mat frame_;
   bool run_active_ = false;

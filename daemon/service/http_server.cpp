@@ -269,7 +269,10 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
       if (ec) break;  // closed, timed out or not HTTP
       ++server_->stats_.requests;
       Request req = parser.release();
-      if (route_of(route_path(req)) == Route::events && req.method() == http::verb::get) {
+      // Streams only for a request served (see refuse()), and while there is room for them;
+      // handle() answers the others.
+      if (route_of(route_path(req)) == Route::events && req.method() == http::verb::get &&
+          refuse(req).empty() && server_->streams_.size() < max_streams()) {
         co_await open_stream();
         co_return;
       }
@@ -279,6 +282,30 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
       if (!co_await send(res) || !res.keep_alive()) break;
     }
     close();
+  }
+
+  // Why `req` is not served before any route ("" when it is). On a loopback listener a Host that
+  // is not a loopback name is a page elsewhere that rebound its own name to 127.0.0.1, reading
+  // what needs no token (the status, the map, the events).
+  std::string refuse(const Request& req) const {
+    if (!server_->loopback_) return {};
+    std::string host(req[http::field::host]);
+    if (host.starts_with('[')) {
+      host = host.substr(1, host.find(']') == std::string::npos ? host.npos : host.find(']') - 1);
+    } else if (const auto colon = host.rfind(':'); colon != std::string::npos) {
+      host.resize(colon);
+    }
+    boost::system::error_code ec;
+    const auto address = asio::ip::make_address(host, ec);
+    if (host == "localhost" || (!ec && address.is_loopback())) return {};
+    return "Host '" + std::string(req[http::field::host]) +
+           "' is not a loopback name; this daemon listens on loopback only\n";
+  }
+
+  // Event streams may take three quarters of the connections: never all, so that the page and
+  // the Prometheus scrapes are answered even when many browsers keep streams open.
+  std::size_t max_streams() const {
+    return std::max<std::size_t>(1, server_->options_.max_clients * 3 / 4);
   }
 
   static std::string_view route_path(const Request& req) {
@@ -357,13 +384,21 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
                            : route == Route::events
                                ? verb == http::verb::get
                                : verb == http::verb::get || verb == http::verb::head;
-    if (route == Route::none) {
+    if (const std::string refusal = refuse(req); !refusal.empty()) {
+      res.result(http::status::misdirected_request);
+      res.keep_alive(false);
+      text(res, refusal);
+    } else if (route == Route::none) {
       res.result(http::status::not_found);
       text(res, "not found; see / for the page, /metrics for Prometheus\n");
     } else if (!method_ok) {
       res.result(http::status::method_not_allowed);
       res.set(http::field::allow, allowed);
       text(res, "method not allowed\n");
+    } else if (route == Route::events) {  // a GET here: the streams have no room
+      res.result(http::status::service_unavailable);
+      res.keep_alive(false);
+      text(res, "too many event streams; the page and /metrics still answer\n");
     } else if (route == Route::page) {
       const auto& page = server_->options_.page;
       text(res, page.empty() ? std::string(dashboard_page()) : page, "text/html; charset=utf-8");
@@ -486,6 +521,7 @@ void HttpServer::listen() {
   if (ec) fail(ec, "cannot bind");
   acceptor_.listen(asio::socket_base::max_listen_connections, ec);
   if (ec) fail(ec, "cannot listen");
+  loopback_ = endpoint.address().is_loopback();
 }
 
 std::string HttpServer::url() const {

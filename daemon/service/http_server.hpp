@@ -100,6 +100,8 @@ class HttpServer {
   std::list<std::shared_ptr<EventStream>> streams_;
   HttpServerStats stats_;
   bool stopped_ = false;
+  // Bound to a loopback address: requests must name a loopback host too (DNS rebinding).
+  bool loopback_ = false;
 };
 
 // A fresh random token for http.token "" (32 hex digits from getrandom).

@@ -110,7 +110,12 @@ inline HttpReply http_request(int port, const std::string& method, const std::st
                               std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
   TcpSocket s(port);
   if (!s.ok()) return {};
-  std::string request = method + " " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n";
+  std::string request = method + " " + target + " HTTP/1.1\r\n";
+  // Host: 127.0.0.1 unless a header given names another.
+  if (std::none_of(headers.begin(), headers.end(), [](const std::string& h) {
+        return h.size() > 5 && (h.compare(0, 5, "Host:") == 0 || h.compare(0, 5, "host:") == 0);
+      }))
+    request += "Host: 127.0.0.1\r\n";
   for (const auto& h : headers) request += h + "\r\n";
   if (!body.empty() || method == "POST")
     request += "Content-Length: " + std::to_string(body.size()) + "\r\n";

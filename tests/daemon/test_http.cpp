@@ -488,6 +488,39 @@ TEST_F(Http, AnswersWhatItDoesNotServeWithTheRightStatus) {
   EXPECT_EQ(http_get(port_, "/api/status").status, 200);
 }
 
+// Bound to loopback, the daemon serves only requests that name a loopback host: a page
+// elsewhere that rebinds its own name to 127.0.0.1 reads nothing (status, map, events).
+TEST_F(Http, ALoopbackListenerServesOnlyLoopbackHostNames) {
+  const std::string p = std::to_string(port_);
+  for (const std::string& host :
+       std::vector<std::string>{"127.0.0.1:" + p, "localhost:" + p, "[::1]:" + p, "127.0.0.1"})
+    EXPECT_EQ(http_get(port_, "/api/status", {"Host: " + host}).status, 200) << host;
+  for (const char* target : {"/api/status", "/events", "/map.png", "/metrics", "/"}) {
+    const HttpReply r = http_get(port_, target, {"Host: attacker.example:" + p});
+    EXPECT_EQ(r.status, 421) << target;
+    EXPECT_NE(r.body.find("not a loopback name"), std::string::npos) << target << ": " << r.body;
+  }
+  EXPECT_EQ(post("/api/start", {kBearer, "Host: 192.168.1.20:" + p}).status, 421);
+}
+
+// Event streams never take every connection: with 24 open (three quarters of 32) another is
+// refused, and the page and /metrics are still answered.
+TEST_F(Http, EventStreamsLeaveRoomForRequests) {
+  std::vector<std::unique_ptr<TcpSocket>> streams;
+  for (int i = 0; i < 24; ++i) {
+    streams.push_back(std::make_unique<TcpSocket>(port_));
+    ASSERT_TRUE(streams.back()->send_all("GET /events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
+    std::string head;
+    while (head.find("\r\n\r\n") == std::string::npos &&
+           streams.back()->read_some(head, std::chrono::seconds(5))) {
+    }
+    ASSERT_NE(head.find("200 OK"), std::string::npos) << "stream " << i << ": " << head;
+  }
+  EXPECT_EQ(http_get(port_, "/events").status, 503);
+  EXPECT_EQ(http_get(port_, "/metrics").status, 200);
+  EXPECT_EQ(http_get(port_, "/").status, 200);
+}
+
 TEST_F(Http, AtMost32ConnectionsThenBusy) {
   std::vector<std::unique_ptr<TcpSocket>> idle;
   for (int i = 0; i < 32; ++i) idle.push_back(std::make_unique<TcpSocket>(port_));
