@@ -15,6 +15,7 @@ RobotDevice::RobotDevice(const DeviceOptions& options)
   if (options.device != "emulator") return;
   emu::EmulatorSetup setup;
   setup.world = options.world;
+  setup.robot = options.robot;  // the body the odometry and the planner are told of
   setup.model = options.model;
   setup.server.clock = options.emulator.clock;
   setup.server.dt_s = options.emulator.dt_ms / 1000.0;

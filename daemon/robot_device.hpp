@@ -18,6 +18,7 @@ struct DeviceOptions {
   std::string device = "emulator";  // serial.device
   int baud = 38400;                 // serial.baud
   config::World world;              // replay mode only
+  config::RobotParams robot;        // replay mode: the emulated body, as configured
   config::EmulatorConfig emulator;  // replay mode only
   emu::EmulatorParams model;        // replay mode only
   std::uint64_t seed = 1;

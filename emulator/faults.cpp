@@ -10,9 +10,11 @@ double parse_number(std::string_view text, std::string_view spec, std::string_vi
   double value = 0.0;
   const auto* end = text.data() + text.size();
   const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-  if (text.empty() || ec != std::errc() || ptr != end || !(value >= 0.0))
+  // At most a day (in seconds or milliseconds): "inf" parses too, and overflowed the clock.
+  if (text.empty() || ec != std::errc() || ptr != end || !(value >= 0.0) || !(value <= 86400.0))
     throw std::invalid_argument("fault '" + std::string(spec) + "': " + std::string(what) +
-                                " must be a non-negative number, got '" + std::string(text) + "'");
+                                " must be a number from 0 to 86400, got '" + std::string(text) +
+                                "'");
   return value;
 }
 

@@ -65,6 +65,7 @@ void Service::start() {
   device.device = c.serial.device;
   device.baud = c.serial.baud;
   device.world = options_.world;
+  device.robot = c.robot;
   device.emulator = c.emulator;
   device_ = std::make_unique<RobotDevice>(device);
   arena_width_m_ = c.arena.width_m;

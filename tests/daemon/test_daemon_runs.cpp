@@ -226,6 +226,37 @@ TEST(DaemonRun, EveryReplayRunStartsWhereTheWorldPutsTheRobot) {
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 
+// The built-in emulator's body is the configured robot's: with other wheels (here 0.1 mm a
+// pulse, not the Khepera's 0.08) the odometry and the true pose agree as on the real robot.
+// The emulator used the default body whatever the configuration said: 25 % off here.
+TEST(DaemonRun, TheBuiltInEmulatorIsTheConfiguredRobot) {
+  TempDir dir;
+  DaemonSetup setup = paced_setup();
+  setup.extra = {{"robot", {{"mm_per_pulse", 0.1}}}};
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  const std::string run = start_run(client);
+  ASSERT_FALSE(run.empty());
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // into the first strip
+  ASSERT_EQ(error_code(client.call("stop")), 0);
+  const auto odometry = read_jsonl(dir / "runs/" + run + "/odometry.jsonl");
+  const auto trace = read_jsonl(dir / "runs/" + run + "/trace.jsonl");
+  ASSERT_GT(odometry.size(), 20u);
+  ASSERT_EQ(odometry.size(), trace.size());  // line by line, one a cycle
+  const json& o = odometry.back();
+  const json& t = trace.back();
+  const double moved = std::hypot(t["x_m"].get<double>() - trace.front()["x_m"].get<double>(),
+                                  t["y_m"].get<double>() - trace.front()["y_m"].get<double>());
+  EXPECT_GT(moved, 0.03) << "the robot should have moved";
+  EXPECT_LT(std::hypot(o["x_m"].get<double>() - t["x_m"].get<double>(),
+                       o["y_m"].get<double>() - t["y_m"].get<double>()),
+            0.1 * moved)
+      << "odometry " << o.dump() << " against the truth " << t.dump();
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
 TEST(DaemonRun, ALostLinkFailsTheRunWithAReason) {
   TempDir dir;
   // The default policy pauses the run and waits for the line (test_serial_faults.cpp).

@@ -50,6 +50,8 @@ TEST(KheperaEmu, BadUsageExitsTwoWithAReason) {
       {{"--world", kWorld, "--link", link, "--clock", "fast"}, "--clock"},
       {{"--world", kWorld, "--link", link, "--fault", "explode=0.1"}, "unknown kind 'explode'"},
       {{"--world", kWorld, "--link", link, "--fault", "drop=2"}, "RATE"},
+      {{"--world", kWorld, "--link", link, "--fault", "disconnect@5:inf"}, "from 0 to 86400"},
+      {{"--world", kWorld, "--link", link, "--fault", "delay=0.1:1e13"}, "from 0 to 86400"},
       {{"--world", kWorld, "--link", link, "--speedup", "0"}, "--speedup"},
       {{"--world", kWorld, "--link", link, "--speedup", "inf"}, "--speedup"},
       {{"--world", kWorld, "--link", link, "--ir-noise", "nan"}, "noise"},
