@@ -129,7 +129,8 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     rpc::Parsed parsed = rpc::parse_request(line);
     if (parsed.error) {
-      send(std::make_shared<const std::string>(rpc::error_line(parsed.id, *parsed.error)), false);
+      if (!parsed.notification)
+        send(std::make_shared<const std::string>(rpc::error_line(parsed.id, *parsed.error)), false);
       return;
     }
     idle_timer_.cancel();  // a real client: from now on it may stay silent (a subscriber)

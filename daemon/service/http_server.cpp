@@ -325,9 +325,14 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
 
   bool authorised(const Request& req) const {
     const std::string_view auth = view(req[http::field::authorization]);
-    constexpr std::string_view kBearer = "Bearer ";
-    return auth.substr(0, kBearer.size()) == kBearer &&
-           same_token(auth.substr(kBearer.size()), server_->options_.token);
+    // The scheme's name is case-insensitive (RFC 7235), the token is not.
+    constexpr std::string_view kBearer = "bearer ";
+    const std::string_view scheme = auth.substr(0, kBearer.size());
+    const bool bearer =
+        scheme.size() == kBearer.size() &&
+        std::equal(scheme.begin(), scheme.end(), kBearer.begin(),
+                   [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == b; });
+    return bearer && same_token(auth.substr(kBearer.size()), server_->options_.token);
   }
 
   // A method of the control socket's handler, as the token's holder (the daemon's own user)

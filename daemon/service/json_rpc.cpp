@@ -101,6 +101,7 @@ Parsed parse_request(std::string_view line) {
     }
     if (params->is_array()) {
       out.error = make_error(Code::invalid_params, "params must be an object (named parameters)");
+      out.notification = r.notification;
       return out;
     }
     r.params = std::move(*params);

@@ -53,6 +53,9 @@ struct Parsed {
   std::optional<Request> request;
   std::optional<Error> error;  // when the line is no valid request
   nlohmann::json id;           // the request's id as far as it could be read, for the error
+  // A well-formed notification whose params are wrong: JSON-RPC answers no notification, so
+  // the error is not sent either.
+  bool notification = false;
 };
 
 // One line without its newline (a trailing CR is ignored).

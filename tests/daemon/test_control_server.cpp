@@ -92,7 +92,10 @@ TEST_F(ServerTest, HelloThenAnswersInOrder) {
   EXPECT_EQ(testing::error_code(c.call("nothing")), -32601);
   // A notification (no id) is not answered; the next request is.
   c.send_raw("{\"jsonrpc\":\"2.0\",\"method\":\"whoami\"}\n");
+  // Nor is one whose params are wrong (positional): no error line either.
+  c.send_raw("{\"jsonrpc\":\"2.0\",\"method\":\"whoami\",\"params\":[1]}\n");
   EXPECT_EQ(c.call("whoami")["id"], 3);
+  for (const auto& e : c.events) EXPECT_FALSE(e.contains("error")) << e.dump();
 }
 
 // `echo '{..}' | socat - UNIX-CONNECT:..` shuts its side once its input is sent: the answers,

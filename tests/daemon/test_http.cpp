@@ -281,6 +281,11 @@ TEST_F(Http, StartAndStopNeedTheToken) {
   EXPECT_EQ(get_json("/api/session")["control"], false);
   const HttpReply session = http_get(port_, "/api/session", {kBearer});
   EXPECT_EQ(json::parse(session.body)["control"], true);
+  // The scheme's name in any case (RFC 7235); the token as it is.
+  EXPECT_EQ(
+      json::parse(http_get(port_, "/api/session", {std::string("Authorization: bEARER ") + kToken})
+                      .body)["control"],
+      true);
 
   for (const std::vector<std::string>& headers :
        {std::vector<std::string>{},

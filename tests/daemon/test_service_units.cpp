@@ -46,6 +46,13 @@ TEST(JsonRpc, ParsesRequestsAndNotifications) {
   p = rpc::parse_request(R"({"jsonrpc":"2.0","id":"x","method":"status","extra":1})");
   ASSERT_TRUE(p.request);
   EXPECT_EQ(p.request->id, "x");
+  // Positional params are refused; for a notification the refusal is not to be answered.
+  p = rpc::parse_request(R"({"jsonrpc":"2.0","id":3,"method":"status","params":[1]})");
+  ASSERT_TRUE(p.error);
+  EXPECT_FALSE(p.notification);
+  p = rpc::parse_request(R"({"jsonrpc":"2.0","method":"status","params":[1]})");
+  ASSERT_TRUE(p.error);
+  EXPECT_TRUE(p.notification);
 }
 
 TEST(JsonRpc, MalformedRequestsGetTheirCodes) {
