@@ -135,14 +135,7 @@ int serve(Loaded loaded) {
     return cli::kRuntimeFailure;
   }
   io.run();
-  // Let the cancelled socket and timer operations complete before the service goes, the run
-  // loop's too: a command it still waits on is cut short (the robot was told to stop first).
-  io.restart();
-  service.abandon_robot();
-  for (int i = 0; i < 200 && !service.loop_finished(); ++i)
-    io.run_one_for(std::chrono::milliseconds(10));
-  for (int i = 0; i < 10 && io.poll() > 0; ++i) {
-  }
+  service.settle_after_stop();
   spdlog::info("stopped");
   return cli::kOk;
 }

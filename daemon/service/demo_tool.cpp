@@ -236,12 +236,7 @@ int run(const config::World& world, const std::string& world_label, fs::path out
   signals.cancel();
   ticker.cancel();
   link_guard.cancel();
-  io.restart();
-  service.abandon_robot();  // as the daemon does: the run loop finishes before the service goes
-  for (int i = 0; i < 200 && !service.loop_finished(); ++i)
-    io.run_one_for(std::chrono::milliseconds(10));
-  for (int i = 0; i < 10 && io.poll() > 0; ++i) {
-  }
+  service.settle_after_stop();
   const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   std::error_code ignored;
   fs::remove_all(sock_dir, ignored);

@@ -175,12 +175,13 @@ void Service::shutdown(std::function<void()> done) {
   });
 }
 
-void Service::abandon_robot() {
+void Service::settle_after_stop() {
+  io_.restart();
   if (driver_) driver_->abandon();
-}
-
-bool Service::loop_finished() const {
-  return !loop_ || loop_->finished();
+  for (int i = 0; i < 200 && loop_ && !loop_->finished(); ++i)
+    io_.run_one_for(std::chrono::milliseconds(10));
+  for (int i = 0; i < 10 && io_.poll() > 0; ++i) {
+  }
 }
 
 void Service::finish_shutdown() {

@@ -69,11 +69,10 @@ class Service final : public RequestHandler {
   // Ends a run (stopped, robot commanded D,0,0, summary written), closes the socket; `done`
   // follows. Safe to call twice.
   void shutdown(std::function<void()> done);
-  // After the io_context has stopped: cuts short a command still waiting on the robot, so that
-  // the run loop's coroutine can finish before the service goes (run the io_context until
-  // loop_finished()).
-  void abandon_robot();
-  bool loop_finished() const;
+  // After the io_context has stopped (shutdown's `done`): lets the cancelled socket and timer
+  // operations complete, the run loop's too (a command it still waits on is cut short; the robot
+  // was told to stop first), so that none outlives the service.
+  void settle_after_stop();
 
   void on_request(const PeerCredentials& peer, const rpc::Request& request,
                   const Responder& respond) override;
@@ -151,6 +150,8 @@ class Service final : public RequestHandler {
   bool first_connect_pending() const;
   void poll_first_connect();
   void answer_waiting_starts();
+  // Starts a run now and answers `respond` (the run's id, or why not).
+  void answer_start(const PeerCredentials& peer, const std::string& name, const Responder& respond);
   static constexpr std::chrono::milliseconds kFirstConnectWait{3000};
   void watchdog_tick();
   void finish_shutdown();

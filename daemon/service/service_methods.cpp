@@ -129,6 +129,11 @@ void Service::start_or_wait(const PeerCredentials& peer, const std::string& name
     waiting_starts_.push_back({peer, name, respond});
     return;
   }
+  answer_start(peer, name, respond);
+}
+
+void Service::answer_start(const PeerCredentials& peer, const std::string& name,
+                           const Responder& respond) {
   std::string id;
   if (auto error = start_run(name, id)) return respond.error(*error);
   spdlog::info("run {} requested by {}", id, requester(peer));
@@ -156,15 +161,7 @@ void Service::answer_waiting_starts() {
   // In the order asked: the first may start a run, the others are told one is active.
   auto waiting = std::move(waiting_starts_);
   waiting_starts_.clear();
-  for (const auto& w : waiting) {
-    std::string id;
-    if (auto error = start_run(w.name, id)) {
-      w.respond.error(*error);
-      continue;
-    }
-    spdlog::info("run {} requested by {}", id, requester(w.peer));
-    w.respond.result({{"run", id}});
-  }
+  for (const auto& w : waiting) answer_start(w.peer, w.name, w.respond);
 }
 
 std::optional<rpc::Error> Service::start_run(const std::string& name, std::string& id) {
