@@ -148,15 +148,10 @@ asio::awaitable<std::error_code> Driver::read_chunk(Clock::time_point deadline, 
   n = 0;
   if (abandoned_ || !link_) co_return make_error_code(LinkError::down);
   if (Clock::now() >= deadline) co_return make_error_code(LinkError::timeout);
-  const std::uint64_t generation = ++read_generation_;
-  timer_.expires_at(deadline);
-  timer_.async_wait([this, generation](const boost::system::error_code& ec) {
-    if (!ec && generation == read_generation_ && link_) link_->cancel();
-  });
+  arm_deadline(deadline);
   std::error_code ec;
   n = co_await link_->read_some(read_buffer_, ec);
-  ++read_generation_;
-  timer_.cancel();
+  disarm_deadline();
   if (abandoned_) co_return make_error_code(LinkError::down);
   stats_.bytes_received += n;
   if (ec == std::errc::operation_canceled)
@@ -191,13 +186,39 @@ asio::awaitable<std::error_code> Driver::drain(std::chrono::milliseconds quiet,
   co_return std::error_code{};
 }
 
+void Driver::arm_deadline(Clock::time_point deadline) {
+  const std::uint64_t generation = ++io_generation_;
+  timer_.expires_at(deadline);
+  timer_.async_wait([this, generation](const boost::system::error_code& ec) {
+    if (!ec && generation == io_generation_ && link_) link_->cancel();
+  });
+}
+
+void Driver::disarm_deadline() {
+  ++io_generation_;
+  timer_.cancel();
+}
+
 asio::awaitable<std::error_code> Driver::write_line(std::string_view bytes) {
   if (abandoned_ || !link_) co_return make_error_code(LinkError::down);
   stats_.bytes_sent += bytes.size();
+  // A tty whose adapter stopped taking bytes would hold the write, and the control loop with
+  // it, for ever: the write has the reply's deadline, and one that misses it takes the link
+  // down like a hang-up.
+  const auto allowed = options_.timeout + reply_allowance(bytes.size());
+  arm_deadline(Clock::now() + allowed);
   std::error_code ec;
   co_await link_->write_all(bytes, ec);
+  disarm_deadline();
+  if (abandoned_) co_return make_error_code(LinkError::down);
   if (!ec) co_return ec;
-  link_failed(ec, "write to " + opener_->describe() + " failed");
+  if (ec == std::errc::operation_canceled) {
+    link_failed(make_error_code(LinkError::timeout), "write to " + opener_->describe() +
+                                                         " did not complete within " +
+                                                         std::to_string(allowed.count()) + " ms");
+  } else {
+    link_failed(ec, "write to " + opener_->describe() + " failed");
+  }
   co_return make_error_code(LinkError::down);
 }
 

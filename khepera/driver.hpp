@@ -129,7 +129,11 @@ class Driver {
   asio::awaitable<std::error_code> drain(std::chrono::milliseconds quiet,
                                          std::chrono::milliseconds max);
   asio::awaitable<std::error_code> resync();
-  // Writes one command line; a failed write takes the link down (LinkError::down).
+  // The read or write in progress is cancelled at `deadline` (timer_, one operation at a time).
+  void arm_deadline(std::chrono::steady_clock::time_point deadline);
+  void disarm_deadline();
+  // Writes one command line; a failed write, or one not done by the reply's deadline, takes
+  // the link down (LinkError::down).
   asio::awaitable<std::error_code> write_line(std::string_view bytes);
   asio::awaitable<std::error_code> read_counts(std::array<std::int32_t, 2>& counts);
   template <std::size_t N>
@@ -171,7 +175,7 @@ class Driver {
   // Written blind before closing a link the wheels may be turning on.
   void last_word();
   std::array<std::int32_t, 2> last_counts_{};
-  std::uint64_t read_generation_ = 0;  // guards the deadline timer against stale firings
+  std::uint64_t io_generation_ = 0;  // guards the deadline timer against stale firings
   std::array<char, 512> read_buffer_{};
 };
 

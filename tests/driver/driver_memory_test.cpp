@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
 
 #include "khepera/driver.hpp"
 #include "scripted_robot.hpp"
@@ -345,6 +346,104 @@ TEST_F(DriverFixture, AbandonCutsTheCommandInFlightShort) {
   EXPECT_EQ(testing::run(io, d.read_encoders()).error, LinkError::down);
   io.run_for(20ms);
   EXPECT_EQ(silent.received.back(), "D,0,0") << "the wheels were turning";
+}
+
+// A link whose writes can stall (a USB adapter that stopped taking bytes): each line written
+// is answered with its letter in lower case until `stalled`, then writes never complete.
+struct StallingLinkState {
+  bool stalled = false;
+  std::vector<std::string> written;  // lines written, and "!" + the bytes of each write_now()
+};
+
+class StallingLink final : public ByteLink {
+ public:
+  StallingLink(const asio::any_io_executor& ex, std::shared_ptr<StallingLinkState> state)
+      : state_(std::move(state)), wake_(ex) {}
+  asio::awaitable<std::size_t> read_some(std::span<char> buffer, std::error_code& ec) override {
+    co_await wait_until_cancelled_or(!pending_.empty());
+    if (pending_.empty()) {
+      ec = std::make_error_code(std::errc::operation_canceled);
+      co_return 0;
+    }
+    const std::size_t n = std::min(buffer.size(), pending_.size());
+    std::copy_n(pending_.begin(), n, buffer.begin());
+    pending_.erase(0, n);
+    ec.clear();
+    co_return n;
+  }
+  asio::awaitable<void> write_all(std::string_view bytes, std::error_code& ec) override {
+    if (state_->stalled) {
+      co_await wait_until_cancelled_or(false);
+      ec = std::make_error_code(std::errc::operation_canceled);
+      co_return;
+    }
+    state_->written.emplace_back(bytes.substr(0, bytes.find_first_of("\r\n")));
+    pending_ += std::string(1, static_cast<char>(bytes[0] + 32)) + "\r\n";
+    ec.clear();
+  }
+  void write_now(std::string_view bytes) noexcept override {
+    state_->written.push_back("!" + std::string(bytes.substr(0, bytes.find_first_of("\r\n"))));
+  }
+  void cancel() override {
+    cancelled_ = true;
+    wake_.cancel();
+  }
+  void close() override { cancel(); }
+  std::string describe() const override { return "stalling link"; }
+
+ private:
+  asio::awaitable<void> wait_until_cancelled_or(bool ready) {
+    cancelled_ = false;
+    if (ready) co_return;
+    wake_.expires_at(asio::steady_timer::time_point::max());
+    boost::system::error_code ignored;
+    co_await wake_.async_wait(asio::redirect_error(asio::use_awaitable, ignored));
+  }
+  std::shared_ptr<StallingLinkState> state_;
+  asio::steady_timer wake_;
+  std::string pending_;
+  bool cancelled_ = false;
+};
+
+class StallingOpener final : public LinkOpener {
+ public:
+  StallingOpener(asio::any_io_executor ex, std::shared_ptr<StallingLinkState> state)
+      : ex_(std::move(ex)), state_(std::move(state)) {}
+  std::unique_ptr<ByteLink> open(std::error_code& ec, std::string&) override {
+    ec.clear();
+    return std::make_unique<StallingLink>(ex_, state_);
+  }
+  std::string describe() const override { return "stalling link"; }
+
+ private:
+  asio::any_io_executor ex_;
+  std::shared_ptr<StallingLinkState> state_;
+};
+
+// A write that never completes is a dead link, found by the reply's deadline: the control loop
+// is not held, and wheels that may be turning are told to stop blind.
+TEST_F(DriverFixture, AWriteThatNeverCompletesTakesTheLinkDown) {
+  auto state = std::make_shared<StallingLinkState>();
+  Driver d(io.get_executor(), std::make_unique<StallingOpener>(io.get_executor(), state),
+           fast_options());
+  ASSERT_FALSE(testing::run(io, d.connect()));
+  ASSERT_FALSE(testing::run(io, d.set_speed(30, 30)));
+  ASSERT_EQ(state->written.back(), "D,30,30");
+  state->stalled = true;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto ec = testing::run(io, d.read_proximity(), 5s).error;
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s);
+  EXPECT_EQ(ec, LinkError::down);
+  EXPECT_EQ(d.state(), LinkState::down);
+  EXPECT_NE(d.last_error().find("write to stalling link did not complete within"),
+            std::string::npos)
+      << d.last_error();
+  EXPECT_EQ(state->written.back(), "!D,0,0");
+  // A connection whose very first write stalls fails the same way.
+  Driver fresh(io.get_executor(), std::make_unique<StallingOpener>(io.get_executor(), state),
+               fast_options());
+  EXPECT_TRUE(testing::run(io, fresh.connect(), 5s));
+  EXPECT_EQ(fresh.state(), LinkState::down);
 }
 
 TEST_F(DriverFixture, SpeedsAreClampedToTheProtocolRange) {
