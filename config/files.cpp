@@ -121,8 +121,17 @@ std::string describe_holders(const std::string& path) {
   const std::string self = std::to_string(::getpid());
   // The lock's holder, when there is one: others may hold the device open without it (an
   // emulator keeps its pty's slave open), and naming them would point at the wrong process.
-  std::string found = flock_holders_of(target.string(), self);
-  if (!found.empty()) return found;
+  const std::string found = flock_holders_of(target.string(), self);
+  return found.empty() ? describe_openers(path) : found;
+}
+
+std::string describe_openers(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path target = fs::canonical(path, ec);
+  if (ec) return "";
+  const std::string self = std::to_string(::getpid());
+  std::string found;
   const auto add = [&found](const std::string& pid) {
     if (!found.empty()) found += ", ";
     found += process_name(pid);

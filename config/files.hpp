@@ -53,4 +53,8 @@ std::string describe_flock_holders(const std::string& path);
 // read other users' fd tables).
 std::string describe_holders(const std::string& path);
 
+// Every other process with `path` open, as describe_holders() names them, or "" (none found, or
+// none this process may look at).
+std::string describe_openers(const std::string& path);
+
 }  // namespace coverd::files

@@ -104,13 +104,23 @@ std::unique_ptr<SerialLink> SerialLink::open(const asio::any_io_executor& ex,
     detail = held ? with_holders(path) : "cannot lock " + path + ": " + ec.message();
     return nullptr;
   }
+  std::error_code canon_ec;
+  const bool pty = std::filesystem::canonical(path, canon_ec).string().starts_with("/dev/pts/");
+  // A program that opened the port before us without a lock (ModemManager probing a new
+  // adapter, a forgotten minicom) would take the robot's replies and answer with its own bytes.
+  // A pty is open in its emulator by design.
+  if (!pty) {
+    if (const std::string others = files::describe_openers(path); !others.empty()) {
+      ec = LinkError::in_use;
+      detail = path + " is also open in " + others + ", which does not lock it";
+      return nullptr;
+    }
+  }
   std::optional<termios> saved;
   if (termios t{}; ::tcgetattr(fd.fd, &t) == 0) saved = t;
   // TIOCEXCL is the tty's flag, cleared at its last close: on a pty whose emulator keeps the
   // slave open, a client killed before its close() would leave it set, and no one but root
   // could open the emulator again. There flock alone guards it (released when a process dies).
-  std::error_code canon_ec;
-  const bool pty = std::filesystem::canonical(path, canon_ec).string().starts_with("/dev/pts/");
   if ((!pty && ::ioctl(fd.fd, TIOCEXCL) != 0) || !configure_tty(fd.fd, baud)) {
     ec = errno_code();
     detail = "cannot configure " + path + ": " + ec.message();

@@ -121,5 +121,41 @@ TEST(FlockHolders, OurOwnLockIsNoOtherHolderButAChildsIs) {
   EXPECT_EQ(holder, "pid " + std::to_string(child) + " (" + read_comm() + ")");
 }
 
+// The scan a serial port's open makes for programs that hold it without a lock (ModemManager).
+TEST(Openers, AnotherProcessWithTheFileOpenIsNamedButWeAreNot) {
+  TempDir dir;
+  const fs::path file = dir.path / "port";
+  std::ofstream(file) << "x";
+  UniqueFd ours(::open(file.c_str(), O_RDONLY | O_CLOEXEC));
+  ASSERT_TRUE(ours);
+  EXPECT_EQ(describe_openers(file.string()), "");
+  int ready[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    const int own = ::open(file.c_str(), O_RDONLY);
+    char byte = own >= 0 ? 'y' : 'n';
+    [[maybe_unused]] const ssize_t n = ::write(ready[1], &byte, 1);
+    ::pause();
+    ::_exit(0);
+  }
+  ::close(ready[1]);
+  char byte = 0;
+  ASSERT_EQ(::read(ready[0], &byte, 1), 1);
+  ::close(ready[0]);
+  EXPECT_EQ(byte, 'y');
+  // Through another name for the same file, as a udev symlink names a port.
+  const fs::path link = dir.path / "by-id";
+  fs::create_symlink(file, link);
+  const std::string openers = describe_openers(link.string());
+  const std::string holders = describe_holders(file.string());
+  ::kill(child, SIGKILL);
+  ::waitpid(child, nullptr, 0);
+  const std::string expected = "pid " + std::to_string(child) + " (" + read_comm() + ")";
+  EXPECT_EQ(openers, expected);
+  EXPECT_EQ(holders, expected) << "no lock: the openers are the holders";
+  EXPECT_EQ(describe_openers(file.string()), "");
+}
+
 }  // namespace
 }  // namespace coverd::files
