@@ -109,10 +109,18 @@ void yuyv_luma(const cv::Mat& yuyv, cv::Mat& out);
 // caller. The camera must give camera.pixel_format at camera.width x camera.height. YUYV frames
 // are delivered as their luma (yuyv_luma, CV_8UC1), or converted to BGR by read_colour(); MJPG
 // ones as BGR.
+// OpenCV's V4L2 back end waits up to OPENCV_VIDEOIO_V4L_SELECT_TIMEOUT seconds (10 unless set)
+// inside one read for a frame, so a stalled camera holds the capture thread, its reopening and
+// the daemon's exit that long. This sets it to `read_timeout_ms` rounded up to whole seconds,
+// unless the environment already does. It calls setenv(): call it before other threads run.
+// OpenCV reads the variable once, at the first wait.
+void bound_v4l2_frame_wait(int read_timeout_ms);
+
 class V4l2Source final : public FrameSource {
  public:
   explicit V4l2Source(const V4l2Settings& settings);
-  ~V4l2Source() override;  // stops the capture thread (may wait for one blocked device read)
+  // Stops the capture thread; it may wait for one blocked device read (bound_v4l2_frame_wait).
+  ~V4l2Source() override;
   ReadResult read(cv::Mat& out) override;
   ReadResult read_colour(cv::Mat& out) override;
   std::string describe() const override { return "v4l2:" + settings_.device; }

@@ -1,4 +1,6 @@
+#include <algorithm>
 #include <condition_variable>
+#include <cstdlib>
 #include <mutex>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -191,6 +193,11 @@ ReadResult V4l2Source::read(cv::Mat& out) {
 
 ReadResult V4l2Source::read_colour(cv::Mat& out) {
   return impl_->take(out, true);
+}
+
+void bound_v4l2_frame_wait(int read_timeout_ms) {
+  const int seconds = std::max(1, (read_timeout_ms + 999) / 1000);
+  ::setenv("OPENCV_VIDEOIO_V4L_SELECT_TIMEOUT", std::to_string(seconds).c_str(), 0);
 }
 
 }  // namespace coverd::camera

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "camera/frame_source.hpp"
 #include "config/builtin_world.hpp"
 #include "config/error.hpp"
 #include "daemon/cli.hpp"
@@ -83,6 +84,8 @@ std::unique_ptr<CoverageFeed> make_feed(const asio::any_io_executor& ex, const L
                              "\"" + source +
                                  "\" is none of \"sim\", \"file:PATH\", \"v4l2:/dev/videoN\", "
                                  "\"none\"");
+  // Before the camera thread, and any other, runs.
+  if (source.rfind("v4l2:", 0) == 0) camera::bound_v4l2_frame_wait(c.camera.read_timeout_ms);
   CameraFeedOptions o;
   o.config = c;
   o.world = loaded.world;

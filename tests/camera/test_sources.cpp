@@ -5,10 +5,12 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <optional>
 
 #include "camera/coverage_map.hpp"
 #include "camera/frame_source.hpp"
@@ -78,6 +80,32 @@ TEST(OpenSource, FromTheConfiguration) {
   auto v4l2 = open_source(c);
   EXPECT_EQ(v4l2->describe(), "v4l2:/dev/video-coverd-none");
   EXPECT_EQ(v4l2->read(frame).status, ReadStatus::unavailable);
+}
+
+// A stalled camera holds one read for camera.read_timeout_ms, rounded up to OpenCV's seconds,
+// not for OpenCV's 10 s; a value the environment gives is kept.
+TEST(V4l2Source, TheDeviceWaitIsBoundedByTheReadTimeout) {
+  const char* name = "OPENCV_VIDEOIO_V4L_SELECT_TIMEOUT";
+  const char* before = std::getenv(name);
+  const std::optional<std::string> saved =
+      before ? std::optional<std::string>(before) : std::nullopt;
+  ::unsetenv(name);
+  bound_v4l2_frame_wait(2000);
+  EXPECT_STREQ(std::getenv(name), "2");
+  ::unsetenv(name);
+  bound_v4l2_frame_wait(2001);
+  EXPECT_STREQ(std::getenv(name), "3");
+  ::unsetenv(name);
+  bound_v4l2_frame_wait(10);
+  EXPECT_STREQ(std::getenv(name), "1");
+  ::setenv(name, "5", 1);
+  bound_v4l2_frame_wait(2000);
+  EXPECT_STREQ(std::getenv(name), "5");
+  if (saved) {
+    ::setenv(name, saved->c_str(), 1);
+  } else {
+    ::unsetenv(name);
+  }
 }
 
 TEST(FileSource, ColourOrLumaFromAMotionJpegFile) {
