@@ -53,7 +53,8 @@ class Session : public std::enable_shared_from_this<Session> {
       closing_ = true;
       return;
     }
-    if (pushed == OutboundQueue::Push::dropped_one && server_) ++server_->stats_.dropped;
+    if (pushed == OutboundQueue::Push::dropped_one && server_)
+      server_->stats_.dropped += queue_.dropped_by_last_push();
     if (!writing_) write_next();
   }
 

@@ -152,7 +152,8 @@ class EventStream : public std::enable_shared_from_this<EventStream> {
       closing_ = true;  // counted once; the close runs outside the publisher's loop
       return;
     }
-    if (pushed == OutboundQueue::Push::dropped_one && server_) ++server_->stats_.dropped;
+    if (pushed == OutboundQueue::Push::dropped_one && server_)
+      server_->stats_.dropped += queue_.dropped_by_last_push();
     if (!writing_) write_next();
   }
 

@@ -65,6 +65,24 @@ TEST(OutboundQueue, NothingToDropOrStuckTooLongIsAnOverflow) {
   EXPECT_EQ(reading.push(item("m5"), true, false, t0 + 12s), OutboundQueue::Push::dropped_one);
 }
 
+// A client that asks for maps without reading the answers: the queue is bounded in bytes, not
+// only in lines, and makes room by dropping as many metrics events as it takes.
+TEST(OutboundQueue, BytesAreBoundedAsWellAsItems) {
+  OutboundQueue q(256, 10s, 100);
+  EXPECT_EQ(q.push(item(std::string(150, 'a')), false, false), OutboundQueue::Push::queued)
+      << "an item alone is taken whatever its size";
+  EXPECT_EQ(q.push(item("m"), true, true), OutboundQueue::Push::overflow);
+  q.pop_written();
+  EXPECT_EQ(q.bytes(), 0u);
+  for (int i = 0; i < 6; ++i) q.push(item(std::string(10, 'm')), true, false);
+  EXPECT_EQ(q.push(item(std::string(55, 'r')), false, false), OutboundQueue::Push::dropped_one);
+  EXPECT_EQ(q.dropped_by_last_push(), 2u);
+  EXPECT_EQ(q.size(), 5u);
+  EXPECT_EQ(q.bytes(), 95u);
+  EXPECT_EQ(q.push(item(std::string(60, 'r')), false, false), OutboundQueue::Push::overflow);
+  EXPECT_LE(q.bytes(), 100u);
+}
+
 TEST(Prometheus, WritesFamiliesSamplesAndEscapedLabels) {
   Exposition x;
   x.family("coverd_link_up", "gauge", "1 when up.\nSecond line \\ here.");
