@@ -193,6 +193,13 @@ TEST(Dashboard, InChromiumFillsInControlsRunsAndReconnects) {
   browser.open(page + "#token=" + kToken);
   ASSERT_TRUE(browser.wait_for("!document.getElementById('start').hidden", 10s));
   EXPECT_EQ(browser.eval("document.getElementById('readonly').hidden"), true);
+  // The token leaves the address bar, and a reload of the tab keeps it.
+  EXPECT_EQ(browser.eval("location.href"), page);
+  browser.eval("window.beforeReload = true");
+  browser.open(page);
+  ASSERT_TRUE(
+      browser.wait_for("!window.beforeReload && document.body.dataset.connection === 'live'", 10s));
+  ASSERT_TRUE(browser.wait_for("!document.getElementById('start').hidden", 10s));
   browser.eval("document.getElementById('start').click()");
   ASSERT_TRUE(browser.wait_for("document.body.dataset.runState === 'running'", 10s));
   EXPECT_GT(daemon_c(daemon->socket), -1.0);
