@@ -105,9 +105,9 @@ std::optional<int> parse(int argc, char** argv, Options& out) {
       "fault", po::value(&faults)->value_name("SPEC")->composing(),
       "inject a fault, repeatable. SPEC is KIND=RATE[:ARG] (random, per reply; per byte for "
       "garble) or KIND@SECONDS[:ARG] (once, at that simulated time). KIND: drop, garble, "
-      "delay (ARG ms, default 250), disconnect (ARG seconds away, default 1: the pty closes "
-      "and comes back under the same link), reset (the robot reboots: counters 0, motors off, "
-      "boot banner)");
+      "delay (ARG ms, default 250), disconnect (ARG seconds away, default 1, counted on the wall "
+      "clock: the pty closes and comes back under the same link), reset (the robot reboots: "
+      "counters 0, motors off, boot banner; the command that met it is lost)");
   po::variables_map vm;
   try {
     const auto parsed = po::command_line_parser(argc, argv).options(desc).run();

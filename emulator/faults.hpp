@@ -3,7 +3,9 @@
 //   KIND=RATE[:ARG]   at random, with probability RATE per reply (per byte for garble)
 //   KIND@TIME[:ARG]   once, when the simulated clock passes TIME seconds
 // KIND is drop, garble, delay (ARG: milliseconds, default 250), disconnect (ARG: seconds the
-// pty stays away, default 1) or reset (the robot reboots: counters 0, motors off, banner).
+// pty stays away, default 1, on the wall clock: a lockstep simulation stands still while no one
+// is connected) or reset (the robot reboots: counters 0, motors off, banner; the command that
+// met it gets no reply).
 // Thread-bound; randomness from the seed only.
 
 #include <cstdint>

@@ -166,11 +166,11 @@ asio::awaitable<void> PtyServer::handle(const khepera::LineFramer::Line& line) {
   }
   std::string reply;
   if (faults_.reset_due(robot_.time_s())) {
+    // The command arrived as the robot rebooted: it is lost, and only the banner comes out.
     processor_.reset();
     emit("reset: the robot rebooted");
     reply = std::string(CommandProcessor::banner());
-  }
-  if (line.overlong) {
+  } else if (line.overlong) {
     reply += CommandProcessor::overlong_reply();
   } else {
     if (options_.clock == config::EmulatorClock::lockstep && line.text == "H") {

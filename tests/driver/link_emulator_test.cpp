@@ -264,6 +264,10 @@ TEST(LinkEmulator, RobotResetDoesNotMakeTheOdometryJump) {
   testing::run(rig.io, drive());
   EXPECT_EQ(rig.emulator.faults().resets, 1u);
   EXPECT_EQ(rig.driver->stats().resets_detected, 1u);
+  // The command that met the reboot was lost, with only the banner for it: it timed out and
+  // was sent again.
+  EXPECT_GE(rig.driver->stats().timeouts, 1u);
+  EXPECT_GE(rig.driver->stats().retries, 1u);
   EXPECT_LT(largest_step_m, 0.003);
 }
 
