@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "daemon/service/base64.hpp"
 #include "daemon/service/service.hpp"
@@ -228,14 +229,29 @@ void Service::method_stop(const PeerCredentials& peer, const Responder& respond)
   }
 }
 
+namespace {
+
+// What a reply to `request` may put in its result and still fit one line: the line less the
+// envelope (`fixed` bytes of it, plus the echoed id). None when the id leaves under half the
+// line; the request is then refused, naming `what` would not fit.
+std::optional<std::size_t> reply_budget(const rpc::Request& request, std::size_t fixed,
+                                        const char* what, const Responder& respond) {
+  const std::size_t envelope = fixed + rpc::dump(request.id).size();
+  if (envelope < rpc::kMaxLineBytes / 2) return rpc::kMaxLineBytes - envelope;
+  respond.error(
+      rpc::make_error(rpc::Code::invalid_request,
+                      std::string("the request's id leaves no room for ") + what + " in one line"));
+  return std::nullopt;
+}
+
+}  // namespace
+
 // The map fits one reply line: its PNG, as base64 (4 characters for 3 bytes), within the line
 // less room for the envelope. A larger map comes shrunk; "shrink" says by how much.
 void Service::method_map(const rpc::Request& request, const Responder& respond) {
-  const std::size_t envelope = 256 + rpc::dump(request.id).size();
-  if (envelope >= rpc::kMaxLineBytes / 2)
-    return respond.error(rpc::make_error(rpc::Code::invalid_request,
-                                         "the request's id leaves no room for a map in one line"));
-  const std::size_t max_png = (rpc::kMaxLineBytes - envelope) / 4 * 3;
+  const auto budget = reply_budget(request, 256, "a map", respond);
+  if (!budget) return;
+  const std::size_t max_png = *budget / 4 * 3;
   feed_->map_png(max_png, [respond](std::error_code ec, const std::string& message,
                                     std::vector<unsigned char> png, int shrink) {
     if (ec)
@@ -273,17 +289,14 @@ void Service::method_runs(const rpc::Request& request, const Responder& respond)
     std::erase_if(ids, [&before](const std::string& id) { return id >= before; });
   // Newest first until the line's limit (less room for the envelope and the records dir) is
   // reached: only the page's summaries are read, and one more that did not fit.
-  const std::size_t envelope = 1024 + records_.dir().string().size() + rpc::dump(request.id).size();
-  if (envelope >= rpc::kMaxLineBytes / 2)
-    return respond.error(rpc::make_error(rpc::Code::invalid_request,
-                                         "the request's id leaves no room for runs in one line"));
-  const std::size_t budget = rpc::kMaxLineBytes - envelope;
+  const auto budget = reply_budget(request, 1024 + records_.dir().string().size(), "runs", respond);
+  if (!budget) return;
   std::size_t used = 0, first = ids.size();
   std::vector<json> page;
   while (first > 0) {
     json run = records_.summary(ids[first - 1]);
     const std::size_t size = rpc::dump(run).size() + 1;
-    if (used + size > budget && !page.empty()) break;  // one run a reply, whatever its size
+    if (used + size > *budget && !page.empty()) break;  // one run a reply, whatever its size
     used += size;
     page.push_back(std::move(run));
     --first;
