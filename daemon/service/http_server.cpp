@@ -272,13 +272,14 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
       Request req = parser.release();
       // Streams only for a request served (see refuse()), and while there is room for them;
       // handle() answers the others.
+      const std::string refusal = refuse(req);
       if (route_of(route_path(req)) == Route::events && req.method() == http::verb::get &&
-          refuse(req).empty() && server_->streams_.size() < max_streams()) {
+          refusal.empty() && server_->streams_.size() < max_streams()) {
         co_await open_stream();
         co_return;
       }
       Response res{http::status::ok, req.version()};
-      co_await handle(req, res);
+      co_await handle(req, refusal, res);
       if (closed_ || !server_) break;
       if (!co_await send(res) || !res.keep_alive()) break;
     }
@@ -377,7 +378,8 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
   }
 
   // Fills `res` (status 200, the request's version) with the answer to `req`.
-  asio::awaitable<void> handle(const Request& req, Response& res) {
+  // `refusal`: refuse(req).
+  asio::awaitable<void> handle(const Request& req, const std::string& refusal, Response& res) {
     res.keep_alive(req.keep_alive());
     res.set(http::field::cache_control, "no-store");
     res.set("X-Content-Type-Options", "nosniff");
@@ -390,7 +392,7 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
                            : route == Route::events
                                ? verb == http::verb::get
                                : verb == http::verb::get || verb == http::verb::head;
-    if (const std::string refusal = refuse(req); !refusal.empty()) {
+    if (!refusal.empty()) {
       res.result(http::status::misdirected_request);
       res.keep_alive(false);
       text(res, refusal);
