@@ -230,10 +230,4 @@ json RunRecords::summary(const std::string& id) const {
   return std::move(*summary);
 }
 
-std::vector<json> RunRecords::list() const {
-  std::vector<json> runs;
-  for (const auto& id : ids()) runs.push_back(summary(id));
-  return runs;
-}
-
 }  // namespace coverd::daemon

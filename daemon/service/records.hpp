@@ -93,8 +93,6 @@ class RunRecords {
   // Run `id`'s summary with its folder as "dir"; without a readable summary, one with state
   // "unknown".
   nlohmann::json summary(const std::string& id) const;
-  // Every run's summary, oldest first.
-  std::vector<nlohmann::json> list() const;
 
  private:
   std::filesystem::path dir_;

@@ -145,6 +145,13 @@ TEST(PeerAccess, ReadsTheCredentialsOfASocketPair) {
   ::close(fds[1]);
 }
 
+// Every run's summary, oldest first, as the runs method pages through them.
+std::vector<json> summaries(const RunRecords& records) {
+  std::vector<json> runs;
+  for (const auto& id : records.ids()) runs.push_back(records.summary(id));
+  return runs;
+}
+
 TEST(Records, CreateAppendAndMarkInterrupted) {
   TempDir dir;
   RunRecords records(dir.path / "runs");
@@ -168,7 +175,7 @@ TEST(Records, CreateAppendAndMarkInterrupted) {
 
   const auto marked = records.mark_interrupted();
   ASSERT_EQ(marked, std::vector<std::string>{id});
-  const auto runs = records.list();
+  const auto runs = summaries(records);
   ASSERT_EQ(runs.size(), 2u);
   EXPECT_EQ(runs[0]["run"], id);
   EXPECT_EQ(runs[0]["state"], "interrupted");
@@ -190,7 +197,7 @@ TEST(Records, AFolderThatCannotBeMadeIsAnErrorValue) {
   RunFiles files;
   EXPECT_TRUE(records.create("", {}, false, id, files, detail));
   EXPECT_NE(detail.find("runs"), std::string::npos) << detail;
-  EXPECT_TRUE(records.list().empty());
+  EXPECT_TRUE(summaries(records).empty());
   EXPECT_TRUE(records.mark_interrupted().empty());
 }
 
@@ -239,7 +246,7 @@ TEST(Records, StaleTemporariesGoWhenTheRecordIsMarked) {
   EXPECT_EQ(records.mark_interrupted(), std::vector<std::string>{id});
   EXPECT_FALSE(fs::exists(files.dir / "summary.json.tmp"));
   EXPECT_FALSE(fs::exists(files.dir / "map.png.tmp"));
-  EXPECT_EQ(records.list().at(0)["state"], "interrupted");
+  EXPECT_EQ(summaries(records).at(0)["state"], "interrupted");
 }
 
 TEST(Notify, SendsDatagramsToNotifySocketAndReadsTheWatchdog) {
