@@ -180,13 +180,8 @@ TEST_F(RunLoopTest, ShutdownEndsTheRunAndStopsTheRobotLast) {
 class ScriptedRunLoop : public ::testing::Test {
  protected:
   void SetUp() override {
-    khepera::DriverOptions d;
-    d.timeout = std::chrono::milliseconds(20);
-    d.drain_quiet = std::chrono::milliseconds(5);
-    d.drain_max = std::chrono::milliseconds(50);
-    d.backoff_min = std::chrono::milliseconds(5);
-    d.backoff_max = std::chrono::milliseconds(40);
-    driver_ = std::make_unique<khepera::Driver>(io_.get_executor(), robot_.opener(), d);
+    driver_ =
+        std::make_unique<khepera::Driver>(io_.get_executor(), robot_.opener(), driver_options());
     RunLoopOptions o;
     o.planner = planner_params(o.robot);
     o.start_pose = {0.05, 0.05, 0.0};
@@ -196,11 +191,14 @@ class ScriptedRunLoop : public ::testing::Test {
     RunLoopEvents events;
     events.on_cycle = [this](const CycleSample&) { ++cycles_; };
     events.on_end = [this](const RunEnd& e) { end_ = e; };
+    events.on_paused = [this](const std::string&) { ++pauses_; };
+    events.on_paused = [this](const std::string&) { ++pauses_; };
     loop_ = std::make_unique<RunLoop>(io_.get_executor(), *driver_, o, std::move(events));
     loop_->start();
     run_for([this] { return driver_->state() == khepera::LinkState::up; }, 5);
   }
   void TearDown() override { finish_loop(io_, *loop_, *driver_); }
+  virtual khepera::DriverOptions driver_options() const { return testing::fast_driver_options(); }
   template <class F>
   bool run_for(F done, int seconds) {
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
@@ -221,8 +219,9 @@ class ScriptedRunLoop : public ::testing::Test {
       return "";
     switch (command[0]) {
       case 'D':
+        return mute_d_ ? "" : "d\r\n";
       case 'G':
-        return std::string(1, static_cast<char>(command[0] + 32)) + "\r\n";
+        return "g\r\n";
       case 'H':
         return khepera::encode_reply('H', std::array<std::int32_t, 2>{0, 0});
       case 'N':
@@ -235,13 +234,25 @@ class ScriptedRunLoop : public ::testing::Test {
 
   boost::asio::io_context io_;
   bool mute_n_ = false;
+  bool mute_d_ = false;
   bool marginal_ = false;
   int opens_seen_ = 0, d_since_open_ = 0, h_since_open_ = 0;
   testing::ScriptedRobot robot_{io_, [this](const std::string& c) { return answer(c); }};
   std::unique_ptr<khepera::Driver> driver_;
   std::unique_ptr<RunLoop> loop_;
   int cycles_ = 0;
+  int pauses_ = 0;
   std::optional<RunEnd> end_;
+};
+
+// A driver that gives the link up after two failed commands.
+class ScriptedRunLoopDownAfterTwo : public ScriptedRunLoop {
+ protected:
+  khepera::DriverOptions driver_options() const override {
+    auto o = testing::fast_driver_options();
+    o.down_after_failures = 2;
+    return o;
+  }
 };
 
 // A cycle that fails with the link still up (its proximity reply lost) is followed by a stop,
@@ -267,6 +278,28 @@ TEST_F(ScriptedRunLoop, AFailedCycleStopsTheRobotAtOnce) {
   ASSERT_NE(next_d, sent.end());
   EXPECT_EQ(*next_d, "D,0,0");
   EXPECT_LT(next_d - sent.begin(), next_h - sent.begin()) << "the stop comes before the next cycle";
+  loop_->request_stop(RunEndKind::stopped, "test");
+  run_for([this] { return end_.has_value(); }, 10);
+}
+
+// The stop after a failed cycle may itself take the link down (its reply lost too, the driver's
+// second failure in a row): the run pauses, as for any link down, and does not fail.
+TEST_F(ScriptedRunLoopDownAfterTwo, AStopThatTakesTheLinkDownPausesTheRun) {
+  ASSERT_TRUE(loop_->begin_run());
+  ASSERT_TRUE(run_for([this] { return cycles_ >= 20; }, 10));
+  const std::size_t from = robot_.received.size();
+  mute_n_ = mute_d_ = true;
+  ASSERT_TRUE(run_for([this] { return pauses_ >= 1; }, 10)) << "the run never paused";
+  EXPECT_FALSE(end_.has_value()) << end_->reason;
+  const std::vector<std::string> sent(robot_.received.begin() + static_cast<long>(from),
+                                      robot_.received.end());
+  const auto first_n = std::find(sent.begin(), sent.end(), "N");
+  ASSERT_NE(first_n, sent.end());
+  EXPECT_NE(std::find(first_n, sent.end(), "D,0,0"), sent.end()) << "no stop after the failed N";
+  mute_n_ = mute_d_ = false;  // the link comes back, and the run goes on
+  const int cycles_then = cycles_;
+  ASSERT_TRUE(run_for([this, cycles_then] { return cycles_ > cycles_then + 5; }, 10));
+  EXPECT_FALSE(end_.has_value());
   loop_->request_stop(RunEndKind::stopped, "test");
   run_for([this] { return end_.has_value(); }, 10);
 }

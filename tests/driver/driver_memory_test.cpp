@@ -17,15 +17,7 @@ namespace {
 using namespace std::chrono_literals;
 using testing::ScriptedRobot;
 
-DriverOptions fast_options() {
-  DriverOptions o;
-  o.timeout = 20ms;
-  o.drain_quiet = 5ms;
-  o.drain_max = 50ms;
-  o.backoff_min = 5ms;
-  o.backoff_max = 40ms;
-  return o;
-}
+using testing::fast_driver_options;
 
 // A well-behaved robot whose encoders read `counts`.
 struct GoodRobot {
@@ -55,7 +47,7 @@ struct DriverFixture : ::testing::Test {
     return (*good)(c);
   };
   ScriptedRobot robot{io, [this](const std::string& c) { return script(c); }};
-  Driver driver{io.get_executor(), robot.opener(), fast_options()};
+  Driver driver{io.get_executor(), robot.opener(), fast_driver_options()};
 
   std::error_code connect() { return testing::run(io, driver.connect()); }
 };
@@ -115,7 +107,7 @@ TEST_F(DriverFixture, ReportsFailureAfterBoundedRetriesThenTheLinkGoesDown) {
   std::vector<std::pair<LinkState, std::string>> states;
   driver.on_state([&](LinkState s, const std::string& m) { states.emplace_back(s, m); });
   script = [this](const std::string& c) { return c == "N" ? std::string() : (*good)(c); };
-  const auto opts = fast_options();
+  const auto opts = fast_driver_options();
   for (int i = 0; i < opts.down_after_failures; ++i) {
     auto ir = testing::run(io, driver.read_proximity());
     EXPECT_EQ(ir.error, LinkError::timeout);
@@ -292,7 +284,7 @@ TEST_F(DriverFixture, ALinkGivenUpOnWhileTheWheelsTurnGetsABlindStop) {
   ASSERT_FALSE(connect());
   ASSERT_FALSE(testing::run(io, driver.set_speed(40, 40)));
   script = [this](const std::string& c) { return c == "N" ? std::string() : (*good)(c); };
-  for (int i = 0; i < fast_options().down_after_failures; ++i)
+  for (int i = 0; i < fast_driver_options().down_after_failures; ++i)
     EXPECT_TRUE(testing::run(io, driver.read_proximity()).error);
   ASSERT_EQ(driver.state(), LinkState::down);
   io.run_for(20ms);  // the robot's side reads what came before the close
@@ -306,7 +298,7 @@ TEST_F(DriverFixture, ADriverThatGoesWhileTheWheelsTurnStopsThemFirst) {
   for (const bool stopped_first : {false, true}) {
     ScriptedRobot other(io, [this](const std::string& c) { return (*good)(c); });
     {
-      Driver d(io.get_executor(), other.opener(), fast_options());
+      Driver d(io.get_executor(), other.opener(), fast_driver_options());
       ASSERT_FALSE(testing::run(io, d.connect()));
       ASSERT_FALSE(testing::run(io, d.set_speed(-30, 30)));
       if (stopped_first) {
@@ -325,7 +317,7 @@ TEST_F(DriverFixture, ADriverThatGoesWhileTheWheelsTurnStopsThemFirst) {
 // command in flight is cut short and every later one fails at once, with the wheels told to
 // stop, so nothing is left waiting on the driver when it goes.
 TEST_F(DriverFixture, AbandonCutsTheCommandInFlightShort) {
-  auto slow = fast_options();
+  auto slow = fast_driver_options();
   slow.timeout = 2s;
   ScriptedRobot silent(
       io, [this](const std::string& c) { return c.starts_with("D") ? (*good)(c) : ""; });
@@ -425,7 +417,7 @@ class StallingOpener final : public LinkOpener {
 TEST_F(DriverFixture, AWriteThatNeverCompletesTakesTheLinkDown) {
   auto state = std::make_shared<StallingLinkState>();
   Driver d(io.get_executor(), std::make_unique<StallingOpener>(io.get_executor(), state),
-           fast_options());
+           fast_driver_options());
   ASSERT_FALSE(testing::run(io, d.connect()));
   ASSERT_FALSE(testing::run(io, d.set_speed(30, 30)));
   ASSERT_EQ(state->written.back(), "D,30,30");
@@ -441,7 +433,7 @@ TEST_F(DriverFixture, AWriteThatNeverCompletesTakesTheLinkDown) {
   EXPECT_EQ(state->written.back(), "!D,0,0");
   // A connection whose very first write stalls fails the same way.
   Driver fresh(io.get_executor(), std::make_unique<StallingOpener>(io.get_executor(), state),
-               fast_options());
+               fast_driver_options());
   EXPECT_TRUE(testing::run(io, fresh.connect(), 5s));
   EXPECT_EQ(fresh.state(), LinkState::down);
 }

@@ -11,9 +11,22 @@
 #include <vector>
 
 #include "khepera/codec.hpp"
+#include "khepera/driver.hpp"
 #include "khepera/serial_link.hpp"
 
 namespace coverd::testing {
+
+// Driver options for a scripted robot: it answers at once, so every wait is short.
+inline khepera::DriverOptions fast_driver_options() {
+  using std::chrono::milliseconds;
+  khepera::DriverOptions o;
+  o.timeout = milliseconds(20);
+  o.drain_quiet = milliseconds(5);
+  o.drain_max = milliseconds(50);
+  o.backoff_min = milliseconds(5);
+  o.backoff_max = milliseconds(40);
+  return o;
+}
 
 class ScriptedRobot {
  public:
