@@ -113,29 +113,14 @@ std::string describe_flock_holders(const std::string& path) {
   return flock_holders_of(path, std::to_string(::getpid()));
 }
 
-std::string describe_holders(const std::string& path) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  const fs::path target = fs::canonical(path, ec);
-  if (ec) return "";
-  const std::string self = std::to_string(::getpid());
-  // The lock's holder, when there is one: others may hold the device open without it (an
-  // emulator keeps its pty's slave open), and naming them would point at the wrong process.
-  const std::string found = flock_holders_of(target.string(), self);
-  return found.empty() ? describe_openers(path) : found;
-}
+namespace {
 
-std::string describe_openers(const std::string& path) {
+// The processes other than this one with `target` (a canonical path) open, named as
+// flock_holders_of() names them.
+std::string openers_of(const std::filesystem::path& target, const std::string& self) {
   namespace fs = std::filesystem;
-  std::error_code ec;
-  const fs::path target = fs::canonical(path, ec);
-  if (ec) return "";
-  const std::string self = std::to_string(::getpid());
   std::string found;
-  const auto add = [&found](const std::string& pid) {
-    if (!found.empty()) found += ", ";
-    found += process_name(pid);
-  };
+  std::error_code ec;
   for (const auto& proc : fs::directory_iterator("/proc", ec)) {
     const std::string name = proc.path().filename();
     if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
@@ -144,11 +129,31 @@ std::string describe_openers(const std::string& path) {
     for (const auto& fd : fs::directory_iterator(proc.path() / "fd", fd_ec)) {
       std::error_code link_ec;
       if (fs::read_symlink(fd.path(), link_ec) != target) continue;
-      add(name);
+      if (!found.empty()) found += ", ";
+      found += process_name(name);
       break;
     }
   }
   return found;
+}
+
+}  // namespace
+
+std::string describe_holders(const std::string& path) {
+  std::error_code ec;
+  const auto target = std::filesystem::canonical(path, ec);
+  if (ec) return "";
+  const std::string self = std::to_string(::getpid());
+  // The lock's holder, when there is one: others may hold the device open without it (an
+  // emulator keeps its pty's slave open), and naming them would point at the wrong process.
+  const std::string found = flock_holders_of(target.string(), self);
+  return found.empty() ? openers_of(target, self) : found;
+}
+
+std::string describe_openers(const std::string& path) {
+  std::error_code ec;
+  const auto target = std::filesystem::canonical(path, ec);
+  return ec ? "" : openers_of(target, std::to_string(::getpid()));
 }
 
 }  // namespace coverd::files

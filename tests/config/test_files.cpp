@@ -88,6 +88,36 @@ TEST(AtomicWrite, AFileNamedWithoutAFolderIsWrittenInTheWorkingDirectory) {
   EXPECT_EQ(read_all(dir.path / "here.json"), "{}");
 }
 
+// A child process that opens `file` (and locks it, with `lock`) and holds it until killed.
+struct ChildHolding {
+  pid_t pid = -1;
+  bool holds = false;  // the child opened (and locked) the file
+  ChildHolding(const fs::path& file, bool lock) {
+    int ready[2];
+    if (::pipe(ready) != 0) return;
+    pid = ::fork();
+    if (pid == 0) {
+      const int own = ::open(file.c_str(), O_RDONLY);
+      const char byte = own >= 0 && (!lock || ::flock(own, LOCK_EX) == 0) ? 'y' : 'n';
+      [[maybe_unused]] const ssize_t n = ::write(ready[1], &byte, 1);
+      ::pause();
+      ::_exit(0);
+    }
+    ::close(ready[1]);
+    char byte = 0;
+    holds = ::read(ready[0], &byte, 1) == 1 && byte == 'y';
+    ::close(ready[0]);
+  }
+  ~ChildHolding() { stop(); }
+  void stop() {
+    if (pid <= 0) return;
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, nullptr, 0);
+    pid = -1;
+  }
+  std::string named() const { return "pid " + std::to_string(pid) + " (" + read_comm() + ")"; }
+};
+
 TEST(FlockHolders, OurOwnLockIsNoOtherHolderButAChildsIs) {
   TempDir dir;
   const fs::path file = dir.path / "locked";
@@ -100,25 +130,9 @@ TEST(FlockHolders, OurOwnLockIsNoOtherHolderButAChildsIs) {
   // A forked child shares the open file description, and with it the lock; /proc/locks names
   // the process that took it, so a lock taken in the child is the child's.
   fd.reset();
-  int ready[2];
-  ASSERT_EQ(::pipe(ready), 0);
-  const pid_t child = ::fork();
-  if (child == 0) {
-    const int own = ::open(file.c_str(), O_RDONLY);
-    char byte = ::flock(own, LOCK_EX) == 0 ? 'y' : 'n';
-    [[maybe_unused]] const ssize_t n = ::write(ready[1], &byte, 1);
-    ::pause();
-    ::_exit(0);
-  }
-  ::close(ready[1]);
-  char byte = 0;
-  ASSERT_EQ(::read(ready[0], &byte, 1), 1);
-  ::close(ready[0]);
-  EXPECT_EQ(byte, 'y');
-  const std::string holder = describe_flock_holders(file.string());
-  ::kill(child, SIGKILL);
-  ::waitpid(child, nullptr, 0);
-  EXPECT_EQ(holder, "pid " + std::to_string(child) + " (" + read_comm() + ")");
+  ChildHolding child(file, true);
+  ASSERT_TRUE(child.holds);
+  EXPECT_EQ(describe_flock_holders(file.string()), child.named());
 }
 
 // The scan a serial port's open makes for programs that hold it without a lock (ModemManager).
@@ -129,31 +143,14 @@ TEST(Openers, AnotherProcessWithTheFileOpenIsNamedButWeAreNot) {
   UniqueFd ours(::open(file.c_str(), O_RDONLY | O_CLOEXEC));
   ASSERT_TRUE(ours);
   EXPECT_EQ(describe_openers(file.string()), "");
-  int ready[2];
-  ASSERT_EQ(::pipe(ready), 0);
-  const pid_t child = ::fork();
-  if (child == 0) {
-    const int own = ::open(file.c_str(), O_RDONLY);
-    char byte = own >= 0 ? 'y' : 'n';
-    [[maybe_unused]] const ssize_t n = ::write(ready[1], &byte, 1);
-    ::pause();
-    ::_exit(0);
-  }
-  ::close(ready[1]);
-  char byte = 0;
-  ASSERT_EQ(::read(ready[0], &byte, 1), 1);
-  ::close(ready[0]);
-  EXPECT_EQ(byte, 'y');
+  ChildHolding child(file, false);
+  ASSERT_TRUE(child.holds);
   // Through another name for the same file, as a udev symlink names a port.
   const fs::path link = dir.path / "by-id";
   fs::create_symlink(file, link);
-  const std::string openers = describe_openers(link.string());
-  const std::string holders = describe_holders(file.string());
-  ::kill(child, SIGKILL);
-  ::waitpid(child, nullptr, 0);
-  const std::string expected = "pid " + std::to_string(child) + " (" + read_comm() + ")";
-  EXPECT_EQ(openers, expected);
-  EXPECT_EQ(holders, expected) << "no lock: the openers are the holders";
+  EXPECT_EQ(describe_openers(link.string()), child.named());
+  EXPECT_EQ(describe_holders(file.string()), child.named()) << "no lock: the openers hold it";
+  child.stop();
   EXPECT_EQ(describe_openers(file.string()), "");
 }
 
