@@ -145,6 +145,27 @@ struct Daemon {
 
 // One daemon (replay mode, lockstep, the serial link up) shared by a suite's cases: a suite
 // derives its fixture from this one and reaches the daemon through daemon_ and socket().
+// How most daemon tests begin: a daemon of `setup` in a folder of its own, and a client once
+// the robot link is up. A daemon that does not start is a test failure, and `ready` false for
+// the test to stop at (ASSERT_TRUE(d.ready)).
+struct RunningDaemon {
+  TempDir dir;
+  Daemon daemon;
+  RpcClient client;
+  bool ready = false;
+
+  explicit RunningDaemon(const DaemonSetup& setup)
+      : daemon(write_config(dir, setup), dir / "control.sock"),
+        client(daemon.running ? RpcClient(daemon.socket) : RpcClient()) {
+    if (!daemon.running) {
+      ADD_FAILURE() << "the daemon did not start; its configuration is in " << dir.path;
+      return;
+    }
+    wait_serial_up(client);
+    ready = true;
+  }
+};
+
 class SharedReplayDaemon : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { start_daemon(DaemonSetup{}); }

@@ -163,25 +163,22 @@ TEST(DaemonRun, StopMidRunCommandsTheRobotToRestAtOnce) {
 }
 
 TEST(DaemonRun, SigtermMidRunStopsTheRobotAndWritesTheSummary) {
-  TempDir dir;
   DaemonSetup setup;
   setup.clock = "realtime";
-  Daemon daemon(write_config(dir, setup), dir / "control.sock");
-  ASSERT_TRUE(daemon.running);
-  RpcClient client(daemon.socket);
-  wait_serial_up(client);
-  const std::string run = start_run(client);
+  RunningDaemon d(setup);
+  ASSERT_TRUE(d.ready);
+  const std::string run = start_run(d.client);
   ASSERT_FALSE(run.empty());
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const auto stopped = daemon.terminate();
+  const auto stopped = d.daemon.terminate();
   EXPECT_EQ(stopped.code, 0) << stopped.err;
   const double exit_ms = stopped.exit_ms;
   EXPECT_LT(exit_ms, 2000.0);
-  const json summary = read_json(dir / "runs/" + run + "/summary.json");
+  const json summary = read_json(d.dir / "runs/" + run + "/summary.json");
   EXPECT_EQ(summary["state"], "stopped");
   EXPECT_EQ(summary["robot_stopped"], true);
   // Replay mode: the true pose is recorded too, and the last ones are at rest.
-  const auto trace = read_jsonl(dir / "runs/" + run + "/trace.jsonl");
+  const auto trace = read_jsonl(d.dir / "runs/" + run + "/trace.jsonl");
   ASSERT_GT(trace.size(), 5u);
   std::printf("SIGTERM: exit after %.0f ms\n", exit_ms);
 }
@@ -190,24 +187,21 @@ TEST(DaemonRun, SigtermMidRunStopsTheRobotAndWritesTheSummary) {
 // real one back: left where the last run stopped, it started the next run there while the
 // odometry started at the world's start pose, and every figure of that run was off.
 TEST(DaemonRun, EveryReplayRunStartsWhereTheWorldPutsTheRobot) {
-  TempDir dir;
   const DaemonSetup setup = paced_setup();
-  Daemon daemon(write_config(dir, setup), dir / "control.sock");
-  ASSERT_TRUE(daemon.running);
-  RpcClient client(daemon.socket);
-  wait_serial_up(client);
-  ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"run"}}})), 0);
+  RunningDaemon d(setup);
+  ASSERT_TRUE(d.ready);
+  ASSERT_EQ(error_code(d.client.call("subscribe", {{"topics", {"run"}}})), 0);
   std::vector<std::vector<json>> traces;
   for (int k = 0; k < 2; ++k) {
-    const std::string run = start_run(client);
+    const std::string run = start_run(d.client);
     ASSERT_FALSE(run.empty());
     std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // into the first strip
-    ASSERT_EQ(error_code(client.call("stop")), 0);
-    auto end = client.next_event("run", std::chrono::seconds(5));
+    ASSERT_EQ(error_code(d.client.call("stop")), 0);
+    auto end = d.client.next_event("run", std::chrono::seconds(5));
     while (end && (*end)["params"]["state"] == "started")
-      end = client.next_event("run", std::chrono::seconds(5));
+      end = d.client.next_event("run", std::chrono::seconds(5));
     ASSERT_TRUE(end) << "run " << k + 1 << " did not end";
-    traces.push_back(read_jsonl(dir / "runs/" + run + "/trace.jsonl"));
+    traces.push_back(read_jsonl(d.dir / "runs/" + run + "/trace.jsonl"));
     ASSERT_GT(traces.back().size(), 5u);
   }
   const auto at = [](const json& p) {
@@ -223,26 +217,23 @@ TEST(DaemonRun, EveryReplayRunStartsWhereTheWorldPutsTheRobot) {
   EXPECT_LT(traces[1].front()["t_s"].get<double>(), 1.0);
   EXPECT_GT(traces[1].front()["emulator_s"].get<double>(),
             traces[0].back()["emulator_s"].get<double>());
-  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+  EXPECT_EQ(d.daemon.stop(SIGTERM), 0);
 }
 
 // The built-in emulator's body is the configured robot's: with other wheels (here 0.1 mm a
 // pulse, not the Khepera's 0.08) the odometry and the true pose agree as on the real robot.
 // The emulator used the default body whatever the configuration said: 25 % off here.
 TEST(DaemonRun, TheBuiltInEmulatorIsTheConfiguredRobot) {
-  TempDir dir;
   DaemonSetup setup = paced_setup();
   setup.extra = {{"robot", {{"mm_per_pulse", 0.1}}}};
-  Daemon daemon(write_config(dir, setup), dir / "control.sock");
-  ASSERT_TRUE(daemon.running);
-  RpcClient client(daemon.socket);
-  wait_serial_up(client);
-  const std::string run = start_run(client);
+  RunningDaemon d(setup);
+  ASSERT_TRUE(d.ready);
+  const std::string run = start_run(d.client);
   ASSERT_FALSE(run.empty());
   std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // into the first strip
-  ASSERT_EQ(error_code(client.call("stop")), 0);
-  const auto odometry = read_jsonl(dir / "runs/" + run + "/odometry.jsonl");
-  const auto trace = read_jsonl(dir / "runs/" + run + "/trace.jsonl");
+  ASSERT_EQ(error_code(d.client.call("stop")), 0);
+  const auto odometry = read_jsonl(d.dir / "runs/" + run + "/odometry.jsonl");
+  const auto trace = read_jsonl(d.dir / "runs/" + run + "/trace.jsonl");
   ASSERT_GT(odometry.size(), 20u);
   ASSERT_EQ(odometry.size(), trace.size());  // line by line, one a cycle
   const json& o = odometry.back();
@@ -254,7 +245,7 @@ TEST(DaemonRun, TheBuiltInEmulatorIsTheConfiguredRobot) {
                        o["y_m"].get<double>() - t["y_m"].get<double>()),
             0.1 * moved)
       << "odometry " << o.dump() << " against the truth " << t.dump();
-  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+  EXPECT_EQ(d.daemon.stop(SIGTERM), 0);
 }
 
 TEST(DaemonRun, ALostLinkFailsTheRunWithAReason) {
@@ -363,9 +354,8 @@ TEST(DaemonRun, RunsComeInPagesThatFitALineAndCoverctlListsThemAll) {
   RpcClient client(daemon.socket);
   wait_serial_up(client);
   client.call("subscribe", {{"topics", {"run"}}});
-  const json started = client.call("start", {{"name", "the real one"}});
-  ASSERT_EQ(error_code(started), 0) << started.dump();
-  const std::string real = started["result"]["run"];
+  const std::string real = start_run(client, {{"name", "the real one"}});
+  ASSERT_FALSE(real.empty());
   for (;;) {
     auto e = client.next_event("run", std::chrono::seconds(30));
     ASSERT_TRUE(e);

@@ -224,21 +224,18 @@ TEST(RecordsFaults, ASummaryThatCannotBeWrittenIsNeverLeftLookingComplete) {
 // The map is the record's last file, written by the camera thread once the run has ended: a
 // map that cannot be written is an error event, as any record's file that cannot be.
 TEST(RecordsFaults, AMapThatCannotBeWrittenIsAnErrorEvent) {
-  TempDir dir;
   const DaemonSetup setup = paced_setup("sim");
-  Daemon daemon(write_config(dir, setup), dir / "control.sock");
-  ASSERT_TRUE(daemon.running);
-  RpcClient client(daemon.socket);
-  wait_serial_up(client);
-  client.call("subscribe", {{"topics", {"run"}}});
-  const std::string run = start_run(client);
+  RunningDaemon d(setup);
+  ASSERT_TRUE(d.ready);
+  d.client.call("subscribe", {{"topics", {"run"}}});
+  const std::string run = start_run(d.client);
   ASSERT_FALSE(run.empty());
-  const fs::path map = dir.path / "runs" / run / "map.png";
+  const fs::path map = d.dir.path / "runs" / run / "map.png";
   fs::create_directories(map / "in-the-way");  // a folder where the map should go
-  EXPECT_EQ(error_code(client.call("stop")), 0);
+  EXPECT_EQ(error_code(d.client.call("stop")), 0);
   std::optional<json> error;
-  for (auto e = client.next_event("error", std::chrono::seconds(10)); e;
-       e = client.next_event("error", std::chrono::seconds(10))) {
+  for (auto e = d.client.next_event("error", std::chrono::seconds(10)); e;
+       e = d.client.next_event("error", std::chrono::seconds(10))) {
     if ((*e)["params"]["path"] == map.string()) {
       error = e;
       break;
@@ -251,11 +248,11 @@ TEST(RecordsFaults, AMapThatCannotBeWrittenIsAnErrorEvent) {
             std::string::npos)
       << error->dump();
   // The summary, written after the map, lists it; the stop's answer came after both.
-  const json summary = read_json(dir.path / "runs" / run / "summary.json");
+  const json summary = read_json(d.dir.path / "runs" / run / "summary.json");
   EXPECT_EQ(summary["state"], "stopped");
   ASSERT_TRUE(summary.contains("records_error")) << summary.dump();
   EXPECT_EQ(summary["records_error"][0]["file"], "map.png");
-  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+  EXPECT_EQ(d.daemon.stop(SIGTERM), 0);
 }
 
 // A record is complete when it says so: once the stop is answered, or the run event has come,
