@@ -6,15 +6,21 @@
 namespace coverd::emu {
 namespace {
 
-double parse_number(std::string_view text, std::string_view spec, std::string_view what) {
+// Times and delays are at most a day (in seconds or milliseconds): "inf" parses too, and
+// overflowed the clock. Rates are probabilities.
+double parse_number(std::string_view text, std::string_view spec, std::string_view what,
+                    double max = 86400.0) {
   double value = 0.0;
   const auto* end = text.data() + text.size();
   const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-  // At most a day (in seconds or milliseconds): "inf" parses too, and overflowed the clock.
-  if (text.empty() || ec != std::errc() || ptr != end || !(value >= 0.0) || !(value <= 86400.0))
+  if (text.empty() || ec != std::errc() || ptr != end || !(value >= 0.0) || !(value <= max)) {
+    std::string bound = std::to_string(max);
+    bound.erase(bound.find_last_not_of('0') + 1);
+    if (bound.back() == '.') bound.pop_back();
     throw std::invalid_argument("fault '" + std::string(spec) + "': " + std::string(what) +
-                                " must be a number from 0 to 86400, got '" + std::string(text) +
-                                "'");
+                                " must be a number from 0 to " + bound + ", got '" +
+                                std::string(text) + "'");
+  }
   return value;
 }
 
@@ -45,9 +51,7 @@ FaultSpec parse_fault(std::string_view spec) {
     rest = rest.substr(0, colon);
   }
   if (spec[sep] == '=') {
-    out.rate = parse_number(rest, spec, "RATE");
-    if (out.rate > 1.0)
-      throw std::invalid_argument("fault '" + std::string(spec) + "': RATE must be at most 1");
+    out.rate = parse_number(rest, spec, "RATE", 1.0);
   } else {
     out.at_s = parse_number(rest, spec, "SECONDS");
   }
