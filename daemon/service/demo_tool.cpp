@@ -260,7 +260,7 @@ int run(const config::World& world, const std::string& world_label, fs::path out
               fmt_num(c_true, "%.2f").c_str());
   std::printf("  distance D_a %.3f m  (encoders), minimum D_m %s m\n", m.value("D_a", 0.0),
               fmt_num(m["D_m"], "%.3f").c_str());
-  std::printf("  efficiency E %s  (D_a / (D_m x C/100); 1 is a perfect run)\n",
+  std::printf("  efficiency E %s  (D_a / (D_m x C/100); near 1: little floor covered twice)\n",
               fmt_num(m["E"], "%.3f").c_str());
   const json map = live.record.is_object() ? live.record["map"] : json();
   // Stopped by a signal, the demo may end before the record's event: the file tells.

@@ -149,7 +149,7 @@ std::vector<std::string> RunRecords::mark_interrupted() {
     try {
       if (!last.empty()) {
         const json m = json::parse(last);
-        for (const char* key : {"t_s", "C", "D_a", "D_m", "E", "A_t", "A_o", "A_r"})
+        for (const char* key : {"t_s", "C", "C_stale", "D_a", "D_m", "E", "A_t", "A_o", "A_r"})
           if (m.contains(key)) s[key] = m[key];
       }
     } catch (const json::exception&) {

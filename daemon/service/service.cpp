@@ -51,8 +51,6 @@ Service::~Service() {
 
 void Service::start() {
   const config::Config& c = options_.config;
-  floor_area_m2_ = emu::TruthMap(options_.world, c.robot.radius_m(), 0.002).summary().floor_area_m2;
-
   if (std::string why; const auto ec = records_.lock(why)) {
     // Another daemon on the same folder: marking its live run interrupted would corrupt it.
     if (ec == std::errc::resource_unavailable_try_again) throw std::runtime_error(why);
@@ -83,6 +81,13 @@ void Service::start() {
   }
 
   arena_area_m2_ = arena_width_m_ * arena_height_m_;
+  // Without the camera's areas, D_m comes from the world file: the emulator's world, or one
+  // the lab gave for its real tray. A real robot with neither has no D_m (null), not the
+  // built-in paper tray's.
+  floor_area_m2_ =
+      device_->emulator() || !c.world.empty()
+          ? emu::TruthMap(options_.world, c.robot.radius_m(), 0.002).summary().floor_area_m2
+          : std::nan("");
 
   const auto ex = io_.get_executor();
   driver_ = std::make_unique<khepera::Driver>(ex, device_->opener(ex), driver_options(c.serial));

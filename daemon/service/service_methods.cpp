@@ -192,6 +192,7 @@ std::optional<rpc::Error> Service::start_run(const std::string& name, std::strin
   }
   run_ = std::move(run);
   id = run_->id;
+  areas_.reset();  // the last run's; this run's come with its map
   // Replay mode: every run starts where the world file puts the robot, as a hand puts the real
   // one back; left where the last run ended, the emulated robot would start there while the
   // odometry starts at the world's start pose.
@@ -202,6 +203,7 @@ std::optional<rpc::Error> Service::start_run(const std::string& name, std::strin
   feed_->begin_run([this, id](std::error_code ec, const std::string& message) {
     if (!run_ || run_->id != id) return;
     if (ec) {
+      areas_.reset();  // this run has no map: whatever came meanwhile was the last run's
       RunEnd end;
       end.kind = RunEndKind::failed;
       end.reason = "camera: " + message;

@@ -28,13 +28,19 @@ bool is_camera(const CameraEvent& e, const char* state) {
   return e.method == "link" && e.params["link"] == "camera" && e.params["state"] == state;
 }
 
-TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWithTheFile) {
-  TempDir dir;
-  // A short recording: one strip of the paper tray, about 1.5 s at 25 frames a second.
+// A short recording: one strip of the paper tray, about 1.5 s at 25 frames a second. Its
+// "video", "reference" and "config" (with the camera's corners); null when it failed.
+json render_one_strip(const TempDir& dir) {
   const auto made = run({kRenderVideo, "--out", dir / "video", "--codec", "MJPG", "--view",
                          "corner", "--max-strips", "1", "--step-mm", "20"});
-  ASSERT_EQ(made.code, 0) << made.err;
-  const json video = json::parse(made.out);
+  EXPECT_EQ(made.code, 0) << made.err;
+  return made.code == 0 ? json::parse(made.out) : json();
+}
+
+TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWithTheFile) {
+  TempDir dir;
+  const json video = render_one_strip(dir);
+  ASSERT_FALSE(video.is_null());
   const std::string path = video["video"];
   fs::copy_file(path, dir / "spare.avi");
   const json corners = read_json(video["config"])["camera"]["corners"];
@@ -126,6 +132,61 @@ TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWit
       "at %.2f s, camera up %.0f ms later, final C %.2f%%\n",
       *down_at, frozen_c.value_or(-1), stale, *recreated_at, retry_s * 1000,
       summary["C"].get<double>());
+
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
+// A run whose camera cannot begin its map (no reference configured, and no frame to take one
+// from) fails, and its record has no C: not the C the run before it ended with.
+TEST(CameraFaults, ARunWhoseMapCannotBeginHasNoCNotTheLastRuns) {
+  TempDir dir;
+  const json video = render_one_strip(dir);
+  ASSERT_FALSE(video.is_null());
+  const std::string path = video["video"];
+  DaemonSetup setup = paced_setup("file:" + path);
+  setup.extra = {
+      {"camera",
+       {{"corners", read_json(video["config"])["camera"]["corners"]}, {"retry_ms", 200}}}};
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"metrics", "run", "link"}}})), 0);
+  const std::string first = start_run(client);
+  ASSERT_FALSE(first.empty());
+  std::optional<double> first_c;
+  for (int i = 0; i < 200 && !first_c; ++i) {
+    auto m = client.next_event("metrics", std::chrono::seconds(10));
+    ASSERT_TRUE(m);
+    if ((*m)["params"]["run"] == first && (*m)["params"]["C"].is_number())
+      first_c = (*m)["params"]["C"].get<double>();
+  }
+  ASSERT_TRUE(first_c) << "the first run had no C";
+  // The video ends, and the file goes: no frame for the next run's reference.
+  bool down = false;
+  for (int i = 0; i < 2000 && !down; ++i) {
+    auto e = client.next_event("link", std::chrono::seconds(15));
+    ASSERT_TRUE(e) << "the camera never went down";
+    down = (*e)["params"]["link"] == "camera" && (*e)["params"]["state"] == "down";
+  }
+  fs::remove(path);
+  ASSERT_EQ(error_code(client.call("stop")), 0);
+  ASSERT_TRUE(read_json(dir / ("runs/" + first + "/summary.json"))["C"].is_number());
+
+  const std::string second = start_run(client);
+  ASSERT_FALSE(second.empty());
+  std::optional<json> end;
+  for (int i = 0; i < 400 && !end; ++i) {
+    auto e = client.next_event("run", std::chrono::seconds(15));
+    ASSERT_TRUE(e) << "the second run did not end";
+    if ((*e)["params"]["run"] == second && (*e)["params"]["state"] != "started")
+      end = (*e)["params"];
+  }
+  ASSERT_TRUE(end);
+  EXPECT_EQ((*end)["state"], "failed") << end->dump();
+  const json summary = read_json(dir / ("runs/" + second + "/summary.json"));
+  EXPECT_TRUE(summary["C"].is_null()) << summary.dump();
+  EXPECT_TRUE(summary["A_r"].is_null()) << summary.dump();
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 

@@ -87,6 +87,37 @@ TEST(DaemonRun, AWholeRunFromStartToFinishedStreamsMetrics) {
   EXPECT_EQ(daemon.stop(SIGTERM, &err), 0) << err;
 }
 
+// A real robot (here an emulator on its own pty) with neither a camera nor a world file for its
+// tray: no figure tells the floor's area, so D_m and E are null, not the built-in paper tray's.
+TEST(DaemonRun, WithoutACameraOrAWorldARealRobotsRunHasNoDm) {
+  TempDir dir;
+  Emulator emu(dir / "khepera", {"--clock", "lockstep", "--dt-ms", "20"});
+  ASSERT_TRUE(emu.ready.is_object()) << "khepera-emu did not start";
+  DaemonSetup setup;
+  setup.device = emu.link;
+  setup.world = "";
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"metrics"}}})), 0);
+  const std::string run = start_run(client);
+  ASSERT_FALSE(run.empty());
+  for (int seen = 0; seen < 5;) {
+    auto m = client.next_event("metrics", std::chrono::seconds(10));
+    ASSERT_TRUE(m) << "no metrics";
+    const json& p = (*m)["params"];
+    if (p["run"] != run) continue;
+    EXPECT_TRUE(p["D_m"].is_null()) << p.dump();
+    EXPECT_TRUE(p["E"].is_null()) << p.dump();
+    EXPECT_GE(p["D_a"].get<double>(), 0.0);
+    ++seen;
+  }
+  ASSERT_EQ(error_code(client.call("stop")), 0);
+  EXPECT_TRUE(read_json(dir / "runs/" + run + "/summary.json")["D_m"].is_null());
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
 // A client started with the daemon (a script, a unit ordered after it) starts a run at once:
 // the start waits for the link's first connection attempt instead of failing while it goes.
 TEST(DaemonRun, AStartRightAfterTheDaemonStartsWaitsForTheFirstConnection) {

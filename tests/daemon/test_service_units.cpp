@@ -159,7 +159,7 @@ TEST(Records, CreateAppendAndMarkInterrupted) {
   RunFiles files;
   ASSERT_FALSE(records.create("first", {{"camera", "none"}}, true, id, files, detail)) << detail;
   EXPECT_FALSE(files.metrics.append({{"t_s", 1.0}, {"D_a", 0.1}}));
-  EXPECT_FALSE(files.metrics.append({{"t_s", 2.0}, {"D_a", 0.2}}));
+  EXPECT_FALSE(files.metrics.append({{"t_s", 2.0}, {"D_a", 0.2}, {"C", 41.5}, {"C_stale", true}}));
   EXPECT_FALSE(files.odometry.append({{"t_s", 2.0}}));
   EXPECT_FALSE(files.trace.append({{"t_s", 2.0}}));
   {
@@ -181,6 +181,8 @@ TEST(Records, CreateAppendAndMarkInterrupted) {
   EXPECT_EQ(runs[0]["state"], "interrupted");
   EXPECT_EQ(runs[0]["name"], "first");
   EXPECT_EQ(runs[0]["t_s"], 2.0);  // from the last whole metrics line
+  EXPECT_EQ(runs[0]["C"], 41.5);
+  EXPECT_EQ(runs[0]["C_stale"], true) << "the camera was down: C is not current";
   EXPECT_EQ(runs[1]["state"], "finished");
   std::ifstream in(files.dir / "metrics.jsonl");
   int lines = 0;
