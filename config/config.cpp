@@ -42,8 +42,8 @@ void read_serial(const Reader& r, SerialConfig& s) {
   if (timeout) s.timeout_ms = timeout->integer(1, 10000);
   if (retries) s.retries = retries->integer(0, 10);
   if (down) s.down_after_failures = down->integer(1, 100);
-  if (backoff_min) s.backoff_min_ms = backoff_min->integer(1);
-  if (backoff_max) s.backoff_max_ms = backoff_max->integer(1);
+  if (backoff_min) s.backoff_min_ms = backoff_min->integer(1, 600000);
+  if (backoff_max) s.backoff_max_ms = backoff_max->integer(1, 600000);
   if (on_link_loss) {
     const char* expected = "\"pause\" or \"fail\"";
     if (!on_link_loss->json().is_string()) on_link_loss->fail(expected);

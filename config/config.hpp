@@ -72,7 +72,10 @@ struct HttpConfig {
 struct Config {
   std::filesystem::path source;  // the file this was read from ("" for defaults)
   SerialConfig serial;
-  std::string world;  // world: world file for replay mode ("" = the built-in paper tray)
+  // world: the tray as a world file: replay mode's world, and D_m's floor for a real robot
+  // without a camera ("" = the built-in paper tray, whose start pose a real robot's runs take;
+  // D_m then comes from the camera alone).
+  std::string world;
   EmulatorConfig emulator;
   CameraConfig camera;
   ArenaConfig arena;

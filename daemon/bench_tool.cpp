@@ -122,6 +122,10 @@ int run_bench(int argc, char** argv) {
   if (what == "link") return bench_link(argc - 1, argv + 1);
   if (what == "camera") return run_camera_bench(argc - 1, argv + 1);
   if (what == "planner") return run_planner_bench(argc - 1, argv + 1);
+  if (what == "--version") {
+    std::cout << "coverd " COVERD_VERSION "\n";
+    return cli::kOk;
+  }
   if (what == "--help" || what == "-h") {
     std::cout << "Usage: coverd bench link|camera|planner [options]\n\nBenchmarks: 'coverd "
                  "bench link --help' for the robot link, 'coverd bench camera --help' for the "

@@ -321,6 +321,10 @@ int main(int argc, char** argv) {
       std::cout << kHelp;
       return kOk;
     }
+    if (a == "--version") {
+      std::cout << "coverctl " COVERD_VERSION "\n";
+      return kOk;
+    }
     if ((a == "--name" && command == "start") || (a == "--out" && command == "map")) {
       if (i + 1 == args.size())
         return usage(a + " needs a value (" + (a == "--name" ? "a run name" : "a PNG path") + ")");

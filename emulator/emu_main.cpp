@@ -196,7 +196,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   // Built as JSON, not printed into a template: a link path may hold quotes or backslashes.
-  const nlohmann::json ready = {
+  // In the order PRODUCT.md writes it: a script may match the line as text.
+  const nlohmann::ordered_json ready = {
       {"event", "ready"}, {"tty", server.tty()}, {"link", options.server.link_path}};
   std::printf("%s\n", ready.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
   std::fflush(stdout);

@@ -8,6 +8,8 @@
 #include <csignal>
 #include <filesystem>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "camera/frame_source.hpp"
 #include "config/builtin_world.hpp"
@@ -61,10 +63,34 @@ Loaded load(const std::string& path) {
     l.world = config::paper_tray();
   } else {
     // Relative to the config file's folder already (config::load_config).
-    l.world = config::load_world(l.config.world);
+    try {
+      l.world = config::load_world(l.config.world);
+    } catch (const config::InputError& e) {
+      // A file that cannot be read at all is named with the key that points at it.
+      if (!e.key().empty()) throw;
+      throw config::InputError(l.config.source.string(), "world", e.what());
+    }
     config::check_start_clearance(l.world, l.config.robot.radius_m(), l.config.world);
   }
   return l;
+}
+
+// Settings that work but are likely not what was meant, each a line for the log.
+std::vector<std::string> config_warnings(const Loaded& loaded) {
+  const auto& c = loaded.config;
+  std::vector<std::string> out;
+  if (c.serial.device == "emulator") return out;
+  std::error_code ec;
+  const bool pty =
+      std::filesystem::canonical(c.serial.device, ec).string().starts_with("/dev/pts/");
+  if (!pty && (c.emulator.clock == config::EmulatorClock::lockstep || c.emulator.speedup != 1.0))
+    out.push_back("emulator.clock and emulator.speedup pace the run loop for an emulator, and " +
+                  c.serial.device +
+                  " is no pty: a real robot needs the realtime clock at speedup 1");
+  if (c.camera.source == "sim")
+    out.push_back("camera.source \"sim\" renders the built-in emulator only: with " +
+                  c.serial.device + " C is not measured");
+  return out;
 }
 
 // Throws config::InputError for camera settings that cannot work.
@@ -101,6 +127,7 @@ int serve(Loaded loaded) {
   // the run records report like a full disk, instead of the signal ending the daemon mid-run.
   std::signal(SIGXFSZ, SIG_IGN);
 
+  for (const auto& w : config_warnings(loaded)) spdlog::warn("{}", w);
   asio::io_context io(1);
   std::unique_ptr<CoverageFeed> feed;
   try {
@@ -172,6 +199,8 @@ int run_daemon(int argc, char** argv) {
       std::cerr << "coverd daemon: " << e.what() << '\n';
       return cli::kBadInput;
     }
+    for (const auto& w : config_warnings(loaded))
+      std::cerr << "coverd daemon: warning: " << w << '\n';
     const auto& c = loaded.config;
     std::cout << check_path << ": valid; serial " << c.serial.device << " at " << c.serial.baud
               << " baud, world " << (loaded.world.name.empty() ? "(unnamed)" : loaded.world.name)

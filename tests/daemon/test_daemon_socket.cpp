@@ -175,6 +175,14 @@ TEST_F(DaemonSocket, CoverctlExitCodes) {
   EXPECT_NE(r.out.find("by coverctl"), std::string::npos) << r.out;
   r = run({kCoverctl, "--help"});
   EXPECT_EQ(r.code, 0);
+  // --version before a command or after it, as --help.
+  const std::string version = run({kCoverctl, "--version"}).out;
+  EXPECT_EQ(version.rfind("coverctl ", 0), 0u) << version;
+  for (const char* command : {"status", "start", "stop", "tail", "map", "runs", "dashboard"}) {
+    r = run({kCoverctl, "--socket", s, command, "--version"});
+    EXPECT_EQ(r.code, 0) << command << ": " << r.err;
+    EXPECT_EQ(r.out, version) << command;
+  }
 }
 
 TEST(DaemonCli, ASimCameraWithoutTheBuiltInEmulatorLeavesCAbsent) {
@@ -205,6 +213,26 @@ TEST(DaemonCli, CheckConfigExitsZeroOrTwo) {
   r = run({kCoverd, "daemon", "--check-config", dir / "unknown.json"});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("serial.speed"), std::string::npos) << r.err;
+  // A world file that cannot be read is named with the key that points at it.
+  DaemonSetup missing_world;
+  missing_world.world = dir / "no-such-world.json";
+  r = run({kCoverd, "daemon", "--check-config", write_config(dir, missing_world)});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("coverd.json: world: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("no-such-world.json"), std::string::npos) << r.err;
+  std::ofstream(dir / "slow.json") << R"({"serial": {"backoff_max_ms": 3600000}})";
+  r = run({kCoverd, "daemon", "--check-config", dir / "slow.json"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("serial.backoff_max_ms"), std::string::npos) << r.err;
+  // A real tty with an emulator's clock, or the rendered camera: valid, with a warning each.
+  DaemonSetup real;
+  real.device = "/dev/null";  // no pty: a real robot, as far as the check can tell
+  real.clock = "lockstep";
+  real.camera = "sim";
+  r = run({kCoverd, "daemon", "--check-config", write_config(dir, real)});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: emulator.clock and emulator.speedup"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("C is not measured"), std::string::npos) << r.err;
   r = run({kCoverd, "daemon"});
   EXPECT_EQ(r.code, 2);
 }

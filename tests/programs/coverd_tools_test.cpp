@@ -53,6 +53,7 @@ TEST(CoverdTools, HelpVersionAndUnknownCommands) {
     args.back() = "--help";
     EXPECT_EQ(testing::run(args).code, 0) << sub[0];
   }
+  EXPECT_EQ(testing::run({kCoverd, "bench", "--version"}).out, version);
   EXPECT_EQ(testing::run({kCoverd, "bench", "nothing"}).code, 2);
   // A stray word (here a folder whose --out was forgotten) is refused, not dropped.
   auto stray = testing::run({kCoverd, "sim", "--world", "/nonexistent/w.json", "/tmp/out"});

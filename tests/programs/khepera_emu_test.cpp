@@ -101,7 +101,10 @@ TEST(KheperaEmu, ReadyLineLinkAnswersAndCleanExitOnSigterm) {
   const std::string trace = (dir.path / "trace.jsonl").string();
   auto child = testing::spawn(
       {kEmu, "--world", kWorld, "--link", link, "--clock", "lockstep", "--trace", trace});
-  const auto ready = nlohmann::json::parse(child.first_line(std::chrono::seconds(10)));
+  const std::string ready_line = child.first_line(std::chrono::seconds(10));
+  const auto ready = nlohmann::json::parse(ready_line);
+  EXPECT_EQ(ready_line.rfind("{\"event\":\"ready\",\"tty\":", 0), 0u)
+      << "the order PRODUCT.md gives: " << ready_line;
   EXPECT_EQ(ready["event"], "ready");
   EXPECT_EQ(ready["link"], link);
   ASSERT_TRUE(fs::is_symlink(link));
