@@ -295,6 +295,24 @@ std::string ControlServer::local_path() const {
 }
 
 void ControlServer::adopt(int fd) {
+  // Only a listening Unix stream socket: a mis-edited coverd.socket (ListenStream=8000) would
+  // hand over a TCP listener, and the control socket would be served on the network.
+  int domain = 0, type = 0, listening = 0;
+  socklen_t len = sizeof domain;
+  const bool is_unix =
+      ::getsockopt(fd, SOL_SOCKET, SO_DOMAIN, &domain, &len) == 0 && domain == AF_UNIX;
+  len = sizeof type;
+  const bool is_stream =
+      ::getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &len) == 0 && type == SOCK_STREAM;
+  len = sizeof listening;
+  const bool is_listening =
+      ::getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &len) == 0 && listening == 1;
+  if (!is_unix || !is_stream || !is_listening) {
+    ::close(fd);
+    throw std::runtime_error(
+        "the socket handed over by systemd is not a listening Unix stream socket (coverd.socket "
+        "must say ListenStream=/run/coverd/control.sock)");
+  }
   boost::system::error_code ec;
   acceptor_.assign(stream(), fd, ec);
   if (ec)

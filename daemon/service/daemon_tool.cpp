@@ -1,5 +1,6 @@
 // coverd daemon: the service (daemon/service/THREADING.md); --check-config validates a file.
 
+#include <spdlog/pattern_formatter.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -16,6 +17,7 @@
 #include "config/error.hpp"
 #include "daemon/cli.hpp"
 #include "daemon/service/camera_feed.hpp"
+#include "daemon/service/notify.hpp"
 #include "daemon/service/service.hpp"
 #include "daemon/service/tools.hpp"
 
@@ -118,10 +120,28 @@ std::unique_ptr<CoverageFeed> make_feed(const asio::any_io_executor& ex, const L
   return std::make_unique<CameraFeed>(ex, std::move(o));
 }
 
+// %* in a pattern: the line's syslog priority for the journal ("<4>" for a warning).
+class JournalPriorityFlag final : public spdlog::custom_flag_formatter {
+ public:
+  void format(const spdlog::details::log_msg& msg, const std::tm&,
+              spdlog::memory_buf_t& dest) override {
+    const std::string_view prefix = journal_priority(static_cast<int>(msg.level));
+    dest.append(prefix.data(), prefix.data() + prefix.size());
+  }
+  std::unique_ptr<custom_flag_formatter> clone() const override {
+    return std::make_unique<JournalPriorityFlag>();
+  }
+};
+
 int serve(Loaded loaded) {
   auto logger = spdlog::stderr_color_mt("coverd");
   spdlog::set_default_logger(logger);
-  spdlog::set_pattern("coverd daemon: %l: %v");
+  // Under systemd each line carries its priority, so that journalctl -p warning shows the
+  // warnings and errors.
+  auto formatter = std::make_unique<spdlog::pattern_formatter>();
+  formatter->add_flag<JournalPriorityFlag>('*').set_pattern(
+      stderr_is_journal() ? "%*coverd daemon: %l: %v" : "coverd daemon: %l: %v");
+  spdlog::set_formatter(std::move(formatter));
   std::signal(SIGPIPE, SIG_IGN);
   // Past a file size limit (systemd's LimitFSIZE=, ulimit -f) a write fails with EFBIG, which
   // the run records report like a full disk, instead of the signal ending the daemon mid-run.

@@ -2,10 +2,12 @@
 
 #include <fcntl.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
 #include <charconv>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
@@ -67,6 +69,21 @@ std::vector<files::UniqueFd> listen_fds() {
     fds.emplace_back(fd);
   }
   return fds;
+}
+
+bool stderr_is_journal() {
+  const char* stream = std::getenv("JOURNAL_STREAM");
+  if (!stream) return false;
+  unsigned long long device = 0, inode = 0;
+  if (std::sscanf(stream, "%llu:%llu", &device, &inode) != 2) return false;
+  struct stat st {};
+  return ::fstat(STDERR_FILENO, &st) == 0 && st.st_dev == device && st.st_ino == inode;
+}
+
+std::string_view journal_priority(int spdlog_level) {
+  // trace, debug: debug; info: info; warn: warning; err: err; critical: crit.
+  constexpr std::string_view kPrefix[] = {"<7>", "<7>", "<6>", "<4>", "<3>", "<2>"};
+  return spdlog_level >= 0 && spdlog_level < 6 ? kPrefix[spdlog_level] : "<6>";
 }
 
 }  // namespace coverd::daemon

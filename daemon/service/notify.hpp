@@ -32,6 +32,13 @@ class Notifier {
   std::optional<std::chrono::microseconds> watchdog_;
 };
 
+// True when stderr is the journal's stream ($JOURNAL_STREAM names its device and inode): each
+// line may then begin with its syslog priority, "<3>" for an error (sd-daemon(3)).
+bool stderr_is_journal();
+
+// The sd-daemon prefix for a spdlog level number (0 trace .. 5 critical): "<7>" .. "<2>".
+std::string_view journal_priority(int spdlog_level);
+
 // The descriptors systemd handed over (sd_listen_fds with unset_environment): each marked
 // close-on-exec, the variables removed. Empty when there are none or they are not for us.
 std::vector<files::UniqueFd> listen_fds();

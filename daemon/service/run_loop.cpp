@@ -188,6 +188,10 @@ asio::awaitable<void> RunLoop::idle() {
   const auto now = Clock::now();
   if (now < next_poll_) co_return;
   next_poll_ = now + options_.idle_poll;
+  // A lost link is retried once its backoff (up to serial.backoff_max_ms) is over; the loop
+  // waits for that here, a poll at a time, not inside the driver: it keeps turning, and
+  // systemd's watchdog sees it.
+  if (driver_.state() == khepera::LinkState::down && now < driver_.next_connect_at()) co_return;
   // A keep-alive read: it notices a lost link and, once lost, reconnects with backoff.
   co_await driver_.read_encoders();
 }

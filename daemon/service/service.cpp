@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -127,7 +128,10 @@ void Service::start() {
                              " sockets; coverd takes one (the control socket)");
   if (fds.size() == 1) {
     server_->adopt(fds.front().release());
-    spdlog::info("control socket handed over by systemd");
+    const std::string path = server_->local_path();
+    spdlog::info("control socket {} handed over by systemd", path.empty() ? "(unnamed)" : path);
+    if (!path.empty() && path != c.control_socket)
+      spdlog::warn("control.socket {} is not used: systemd handed over {}", c.control_socket, path);
   } else {
     const std::string warning = server_->listen(c.control_socket, group_id("coverd"));
     if (!warning.empty()) spdlog::warn("{}", warning);
@@ -148,7 +152,20 @@ void Service::start() {
   loop_->start();
 
   notifier_.send("READY=1\nSTATUS=idle, serial connecting");
-  if (notifier_.watchdog_interval()) watchdog_tick();
+  if (const auto interval = notifier_.watchdog_interval()) {
+    // A control cycle reads the encoders and the IR and sets the speeds: with a silent robot
+    // each command takes all its attempts. Longer than the ping interval, the watchdog could
+    // end a daemon that is only waiting.
+    const auto& serial = options_.config.serial;
+    const auto cycle = std::chrono::milliseconds(3 * (serial.retries + 1) * serial.timeout_ms);
+    if (cycle >= *interval)
+      spdlog::warn(
+          "a control cycle with a silent robot may take {} ms (3 commands x (serial.retries + "
+          "1) x serial.timeout_ms), past half of systemd's WatchdogSec ({} ms): lower them, or "
+          "raise WatchdogSec",
+          cycle.count(), std::chrono::duration_cast<std::chrono::milliseconds>(*interval).count());
+    watchdog_tick();
+  }
   update_status();
 }
 
@@ -171,10 +188,12 @@ void Service::shutdown(std::function<void()> done) {
   // With the link down the loop may sit in a reconnect backoff: do not wait for it. With it up,
   // wait as long as a stop may take to be answered or given up (two commands, each with its
   // retries), at least 1.5 s.
+  // Never longer than 6 s, inside the unit's TimeoutStopSec=10s: past that the driver is
+  // abandoned, with a blind stop, and the summary written.
   const auto& serial = options_.config.serial;
   shutdown_timer_.expires_after(
-      std::max(std::chrono::milliseconds(1500),
-               std::chrono::milliseconds(2 * (serial.retries + 1) * serial.timeout_ms + 500)));
+      std::clamp(std::chrono::milliseconds(2 * (serial.retries + 1) * serial.timeout_ms + 500),
+                 std::chrono::milliseconds(1500), std::chrono::milliseconds(6000)));
   shutdown_timer_.async_wait([this](const boost::system::error_code& ec) {
     if (!ec) finish_shutdown();
   });

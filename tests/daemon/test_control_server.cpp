@@ -1,7 +1,9 @@
 // The control socket's server in-process: a slow or stuck subscriber costs the publisher
 // nothing, drops are counted, and a client that reads nothing at all is let go.
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/time.h>
 #include <sys/un.h>
@@ -84,6 +86,36 @@ class ServerTest : public ::testing::Test {
   std::unique_ptr<ControlServer> server_;
   std::thread work_;
 };
+
+// What systemd hands over must be a listening Unix stream socket: a TCP listener (a mis-edited
+// coverd.socket) or a socket that does not listen is refused, and closed.
+TEST(ControlServerAdopt, OnlyAListeningUnixStreamSocketIsTaken) {
+  boost::asio::io_context io;
+  EchoHandler handler(io);
+  const auto refused = [&](int fd) {
+    ControlServer server(io.get_executor(), handler, ControlServerOptions{});
+    try {
+      server.adopt(fd);
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("not a listening Unix stream socket"), std::string::npos)
+          << e.what();
+      return ::fcntl(fd, F_GETFD) == -1;  // closed
+    }
+    return false;
+  };
+  const int tcp = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(tcp, 0);
+  sockaddr_in any{};
+  any.sin_family = AF_INET;
+  any.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(tcp, reinterpret_cast<sockaddr*>(&any), sizeof any), 0);
+  ASSERT_EQ(::listen(tcp, 4), 0);
+  EXPECT_TRUE(refused(tcp)) << "a TCP listener";
+  const int quiet = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  EXPECT_TRUE(refused(quiet)) << "a Unix socket that does not listen";
+  const int datagram = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  EXPECT_TRUE(refused(datagram)) << "a datagram socket";
+}
 
 TEST_F(ServerTest, HelloThenAnswersInOrder) {
   RpcClient c(path_);

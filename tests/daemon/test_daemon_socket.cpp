@@ -301,5 +301,26 @@ TEST(DaemonSystemd, SocketActivationAndNotifications) {
   EXPECT_TRUE(any_contains(messages, "STATUS=idle"));
 }
 
+// A lost robot link waits out its reconnect backoff (here 4 s, longer than the watchdog's 0.2 s)
+// with the control loop still turning: systemd's watchdog is fed all along, and does not end a
+// daemon that is only waiting for its robot.
+TEST(DaemonSystemd, TheWatchdogIsFedWhileTheLinkWaitsOutABackoff) {
+  TempDir dir;
+  NotifySocket notify(dir / "notify");
+  DaemonSetup setup;
+  setup.device = dir / "no-such-tty";
+  setup.extra = {{"serial", {{"backoff_min_ms", 4000}, {"backoff_max_ms", 4000}}}};
+  Daemon daemon(write_config(dir, setup), dir / "control.sock",
+                {{"NOTIFY_SOCKET", notify.path}, {"WATCHDOG_USEC", "200000"}});
+  ASSERT_TRUE(daemon.running);
+  ASSERT_TRUE(any_contains(notify.until("READY=1", std::chrono::seconds(5)), "READY=1"));
+  const auto messages = notify.until("no such message", std::chrono::seconds(2));
+  const auto pings = std::count_if(messages.begin(), messages.end(), [](const std::string& m) {
+    return m.find("WATCHDOG=1") != std::string::npos;
+  });
+  EXPECT_GE(pings, 8) << "pings every 0.1 s expected over 2 s";
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
 }  // namespace
 }  // namespace coverd::testing

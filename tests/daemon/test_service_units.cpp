@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -275,6 +276,28 @@ TEST(Notify, SendsDatagramsToNotifySocketAndReadsTheWatchdog) {
             "READY=1\nSTATUS=idle");
   ::close(fd);
   EXPECT_FALSE(Notifier::from_environment().enabled());
+}
+
+// Under systemd, stderr is the journal's stream when $JOURNAL_STREAM names its device and inode;
+// a variable inherited from elsewhere (stderr redirected since) is not taken.
+TEST(Notify, TheJournalIsKnownByItsStreamAndTakesPriorities) {
+  struct stat st {};
+  ASSERT_EQ(::fstat(STDERR_FILENO, &st), 0);
+  const std::string ours = std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
+  ::setenv("JOURNAL_STREAM", ours.c_str(), 1);
+  EXPECT_TRUE(stderr_is_journal());
+  ::setenv("JOURNAL_STREAM",
+           (std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino + 1)).c_str(), 1);
+  EXPECT_FALSE(stderr_is_journal());
+  ::setenv("JOURNAL_STREAM", "junk", 1);
+  EXPECT_FALSE(stderr_is_journal());
+  ::unsetenv("JOURNAL_STREAM");
+  EXPECT_FALSE(stderr_is_journal());
+  EXPECT_EQ(journal_priority(2), "<6>");  // info
+  EXPECT_EQ(journal_priority(3), "<4>");  // warn
+  EXPECT_EQ(journal_priority(4), "<3>");  // err
+  EXPECT_EQ(journal_priority(5), "<2>");  // critical
+  EXPECT_EQ(journal_priority(1), "<7>");  // debug
 }
 
 TEST(Notify, ListenFdsAreOnlyTakenWhenMeantForUs) {
