@@ -129,19 +129,19 @@ void CameraFeed::push(Command c) {
 }
 
 void CameraFeed::begin_run(Done done) {
-  push({Op::begin_run, std::move(done), nullptr, {}});
+  push({Op::begin_run, std::move(done), nullptr, {}, 0, nullptr});
 }
 
-void CameraFeed::end_run(std::string map_path, Done done) {
-  push({Op::end_run, std::move(done), nullptr, std::move(map_path)});
+void CameraFeed::end_run(std::string map_path, EndDone done) {
+  push({Op::end_run, nullptr, nullptr, std::move(map_path), 0, std::move(done)});
 }
 
 void CameraFeed::capture_reference(Done done) {
-  push({Op::reference, std::move(done), nullptr, {}});
+  push({Op::reference, std::move(done), nullptr, {}, 0, nullptr});
 }
 
 void CameraFeed::map_png(std::size_t max_bytes, PngDone done) {
-  push({Op::png, nullptr, std::move(done), {}, max_bytes});
+  push({Op::png, nullptr, std::move(done), {}, max_bytes, nullptr});
 }
 
 bool CameraFeed::behind() const {
@@ -325,6 +325,8 @@ void CameraFeed::execute(Command& c) {
     case Op::begin_run: {
       std::string why = begin_map();
       run_active_ = why.empty();
+      // A run whose map could not begin has none: the last run's is not its map.
+      if (!run_active_) map_.reset();
       map_shrink_ = 1;
       ++runs_begun_;
       png_cache_.reset();
@@ -349,10 +351,17 @@ void CameraFeed::execute(Command& c) {
           why = e.what();
         }
       }
-      if (map_) post_areas();
-      if (c.done)
-        post([done = std::move(c.done), why] {
-          done(why.empty() ? std::error_code{} : unavailable(), why);
+      std::optional<CoverageAreas> final_areas;
+      if (map_) {
+        post_areas();
+        const camera::MapAreas a = map_->areas();
+        final_areas =
+            CoverageAreas{static_cast<double>(a.total_px), static_cast<double>(a.obstacle_px),
+                          static_cast<double>(a.covered_px)};
+      }
+      if (c.end_done)
+        post([done = std::move(c.end_done), why, final_areas] {
+          done(why.empty() ? std::error_code{} : unavailable(), why, final_areas);
         });
       return;
     }

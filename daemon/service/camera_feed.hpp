@@ -60,7 +60,7 @@ class CameraFeed final : public CoverageFeed {
   bool configured() const override { return true; }
   std::string link_state() const override { return link_up_ ? "up" : "down"; }
   void begin_run(Done done) override;
-  void end_run(std::string map_path, Done done) override;
+  void end_run(std::string map_path, EndDone done) override;
   void capture_reference(Done done) override;
   void map_png(std::size_t max_bytes, PngDone done) override;
   bool behind() const override;
@@ -73,6 +73,7 @@ class CameraFeed final : public CoverageFeed {
     PngDone png_done;
     std::string path;
     std::size_t max_bytes = 0;  // Op::png
+    EndDone end_done;           // Op::end_run
   };
 
   void push(Command c);

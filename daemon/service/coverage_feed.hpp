@@ -42,6 +42,9 @@ struct FeedEvents {
 class CoverageFeed {
  public:
   using Done = std::function<void(std::error_code, const std::string& message)>;
+  // The run's map's final areas (none when it had no map), which its map.png shows.
+  using EndDone = std::function<void(std::error_code, const std::string& message,
+                                     std::optional<CoverageAreas> final_areas)>;
   // The PNG, and by how much the map was shrunk on each side to fit (1: whole).
   using PngDone = std::function<void(std::error_code, const std::string& message,
                                      std::vector<unsigned char>, int shrink)>;
@@ -62,8 +65,8 @@ class CoverageFeed {
   virtual void begin_run(Done done) = 0;
   // The run is over: no more frames into the map (it stays, for map_png). With a non-empty
   // `map_path`, the final false-colour map is written there (even when stop() follows at once);
-  // `done` (may be empty) says whether it was.
-  virtual void end_run(std::string map_path, Done done) = 0;
+  // `done` (may be empty) says whether it was, with the areas of the map as written.
+  virtual void end_run(std::string map_path, EndDone done) = 0;
   // Capture a new reference frame (no run active).
   virtual void capture_reference(Done done) = 0;
   // The current false-colour map as PNG bytes, at most `max_bytes` of them: a map whose PNG
@@ -85,7 +88,7 @@ class NoCameraFeed final : public CoverageFeed {
   bool configured() const override { return configured_; }
   std::string link_state() const override { return configured_ ? "down" : "none"; }
   void begin_run(Done done) override { done({}, ""); }
-  void end_run(std::string map_path, Done done) override;
+  void end_run(std::string map_path, EndDone done) override;
   void capture_reference(Done done) override;
   void map_png(std::size_t max_bytes, PngDone done) override;
 

@@ -297,25 +297,29 @@ json link_stats_json(const khepera::DriverStats& st) {
           {"connects", st.connects}};
 }
 
+void Service::put_figures(json& m, double d_a_m, const std::optional<CoverageAreas>& areas) const {
+  double floor_m2 = floor_area_m2_;
+  double c = std::nan("");
+  if (areas) {
+    c = metrics::coverage_percent(areas->total_px, areas->obstacle_px, areas->covered_px);
+    if (areas->total_px > 0)
+      floor_m2 = arena_area_m2_ * (areas->total_px - areas->obstacle_px) / areas->total_px;
+  }
+  const double d_m = metrics::minimum_path_m(floor_m2, options_.config.robot.diameter_m);
+  m["C"] = number_or_null(c);
+  m["D_a"] = d_a_m;
+  m["D_m"] = number_or_null(d_m);
+  m["E"] = number_or_null(metrics::efficiency(d_a_m, d_m, c));
+  m["A_t"] = areas ? json(areas->total_px) : json();
+  m["A_o"] = areas ? json(areas->obstacle_px) : json();
+  m["A_r"] = areas ? json(areas->covered_px) : json();
+}
+
 json Service::metrics_params(const CycleSample& s, const std::string& state) {
   json m;
   m["run"] = run_ ? json(run_->id) : json();
   m["t_s"] = s.t_s;
-  double floor_m2 = floor_area_m2_;
-  double c = std::nan("");
-  if (areas_) {
-    c = metrics::coverage_percent(areas_->total_px, areas_->obstacle_px, areas_->covered_px);
-    if (areas_->total_px > 0)
-      floor_m2 = arena_area_m2_ * (areas_->total_px - areas_->obstacle_px) / areas_->total_px;
-  }
-  const double d_m = metrics::minimum_path_m(floor_m2, options_.config.robot.diameter_m);
-  m["C"] = number_or_null(c);
-  m["D_a"] = s.d_a_m;
-  m["D_m"] = number_or_null(d_m);
-  m["E"] = number_or_null(metrics::efficiency(s.d_a_m, d_m, c));
-  m["A_t"] = areas_ ? json(areas_->total_px) : json();
-  m["A_o"] = areas_ ? json(areas_->obstacle_px) : json();
-  m["A_r"] = areas_ ? json(areas_->covered_px) : json();
+  put_figures(m, s.d_a_m, areas_);
   m["pose"] = pose_json(s.pose);
   m["state"] = state;
   // C is the last value the camera gave: frozen while the camera is down.
@@ -415,17 +419,21 @@ void Service::on_run_end(const RunEnd& end) {
   ending_[run.id] = std::move(ending);
   update_status();
   const std::string map_path = (run.files.dir / "map.png").string();
-  feed_->end_run(map_path, [this, id = run.id](std::error_code ec, const std::string& message) {
-    complete_run_end(id, ec ? std::optional<std::string>(message) : std::nullopt);
+  feed_->end_run(map_path, [this, id = run.id](std::error_code ec, const std::string& message,
+                                               std::optional<CoverageAreas> final_areas) {
+    complete_run_end(id, ec ? std::optional<std::string>(message) : std::nullopt, final_areas);
   });
 }
 
-void Service::complete_run_end(const std::string& id,
-                               const std::optional<std::string>& map_problem) {
+void Service::complete_run_end(const std::string& id, const std::optional<std::string>& map_problem,
+                               const std::optional<CoverageAreas>& final_areas) {
   const auto it = ending_.find(id);
   if (it == ending_.end()) return;
   EndingRun e = std::move(it->second);
   ending_.erase(it);
+  // The summary's figures are those of the map as written: frames that came in after the last
+  // metrics (the robot at rest) are in map.png, so they are in C too.
+  if (final_areas) put_figures(e.summary, e.summary.value("D_a", 0.0), final_areas);
   const std::string map_path = (e.dir / "map.png").string();
   if (map_problem && feed_->configured()) {
     // The map is the record's too: its failure is listed as any file's.

@@ -111,7 +111,11 @@ class Service final : public RequestHandler {
     std::vector<Responder> stop_waiters;
   };
   // The second half of a run's end, once its map is written or has failed (`map_problem`).
-  void complete_run_end(const std::string& id, const std::optional<std::string>& map_problem);
+  void complete_run_end(const std::string& id, const std::optional<std::string>& map_problem,
+                        const std::optional<CoverageAreas>& final_areas = std::nullopt);
+  // C, D_a, D_m, E and the areas (null without them) into `m`.
+  void put_figures(nlohmann::json& m, double d_a_m,
+                   const std::optional<CoverageAreas>& areas) const;
 
   void method_status(const Responder& respond);
   void method_start(const PeerCredentials& peer, const rpc::Request& request,

@@ -187,6 +187,7 @@ TEST(CameraFaults, ARunWhoseMapCannotBeginHasNoCNotTheLastRuns) {
   const json summary = read_json(dir / ("runs/" + second + "/summary.json"));
   EXPECT_TRUE(summary["C"].is_null()) << summary.dump();
   EXPECT_TRUE(summary["A_r"].is_null()) << summary.dump();
+  EXPECT_FALSE(fs::exists(dir / ("runs/" + second + "/map.png"))) << "the first run's map";
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 

@@ -79,13 +79,20 @@ TEST(CameraFeed, RendersTheTruePoseIntoTheMapAndWritesItsPng) {
   }
   const std::string png = (dir / "map.png").string();
   bool ended = false;
-  feed.end_run(png, [&](std::error_code ec, const std::string& why) {
-    EXPECT_FALSE(ec) << why;
-    ended = true;
-  });
+  std::optional<CoverageAreas> final_areas;
+  feed.end_run(png,
+               [&](std::error_code ec, const std::string& why, std::optional<CoverageAreas> final) {
+                 EXPECT_FALSE(ec) << why;
+                 final_areas = final;
+                 ended = true;
+               });
   ASSERT_TRUE(run_until(io, [&] { return ended; }));
   ASSERT_FALSE(areas.empty());
   const CoverageAreas& last = areas.back();
+  // The end's areas are the map's as written, the last posted ones.
+  ASSERT_TRUE(final_areas);
+  EXPECT_EQ(final_areas->covered_px, last.covered_px);
+  EXPECT_EQ(final_areas->total_px, last.total_px);
   EXPECT_EQ(last.total_px, 512.0 * 512.0);
   EXPECT_EQ(last.obstacle_px, 0.0);
   // A strip 0.183 m long (the path plus the disc) and 0.053 m wide of a 0.2 m square: 24 %.
