@@ -142,8 +142,11 @@ asio::awaitable<void> RunLoop::pause() {
   if (phase_ == Phase::running && paused_) {
     // Sleep here, not in the driver's backoff, so that a stop request wakes the loop at once.
     if (stop_request_ || quit_) co_return;
+    // At most a poll at a time, however long the backoff: the loop keeps turning, and systemd's
+    // watchdog sees it.
     const auto due =
-        std::min(driver_.next_connect_at(), last_good_cycle_ + options_.link_loss_timeout);
+        std::min({driver_.next_connect_at(), last_good_cycle_ + options_.link_loss_timeout,
+                  Clock::now() + options_.idle_poll});
     timer_.expires_at(std::max(due, Clock::now() + std::chrono::milliseconds(1)));
     co_await timer_.async_wait(asio::redirect_error(asio::use_awaitable, ignored));
     co_return;

@@ -318,7 +318,7 @@ TEST(DaemonSystemd, TheWatchdogIsFedWhileTheLinkWaitsOutABackoff) {
   const auto pings = std::count_if(messages.begin(), messages.end(), [](const std::string& m) {
     return m.find("WATCHDOG=1") != std::string::npos;
   });
-  EXPECT_GE(pings, 8) << "pings every 0.1 s expected over 2 s";
+  EXPECT_GE(pings, 4) << "the loop turns every 0.2 s: some ten pings expected over 2 s";
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 

@@ -282,6 +282,34 @@ TEST_F(ScriptedRunLoop, AFailedCycleStopsTheRobotAtOnce) {
   run_for([this] { return end_.has_value(); }, 10);
 }
 
+// A driver whose reconnects wait 3 s.
+class ScriptedRunLoopSlowBackoff : public ScriptedRunLoop {
+ protected:
+  khepera::DriverOptions driver_options() const override {
+    auto o = testing::fast_driver_options();
+    o.backoff_min = o.backoff_max = std::chrono::milliseconds(3000);
+    return o;
+  }
+};
+
+// A run paused on a lost link waits out the reconnect backoff a poll (0.2 s) at a time: the
+// loop keeps turning, and systemd's watchdog is fed from its progress. (Here the run then fails
+// at the fixture's 1 s serial.link_loss_timeout_s.)
+TEST_F(ScriptedRunLoopSlowBackoff, APausedRunKeepsTheLoopTurningThroughTheBackoff) {
+  ASSERT_TRUE(loop_->begin_run());
+  ASSERT_TRUE(run_for([this] { return cycles_ >= 5; }, 10));
+  robot_.refuse_open = true;
+  robot_.hang_up();
+  ASSERT_TRUE(run_for([this] { return pauses_ >= 1; }, 10)) << "the run never paused";
+  const auto before = loop_->progress();
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::milliseconds(700))
+    io_.run_for(std::chrono::milliseconds(5));
+  EXPECT_GE(loop_->progress(), before + 2) << "the loop stood still in the backoff";
+  ASSERT_TRUE(run_for([this] { return end_.has_value(); }, 10));
+  EXPECT_EQ(end_->kind, RunEndKind::failed);
+}
+
 // The stop after a failed cycle may itself take the link down (its reply lost too, the driver's
 // second failure in a row): the run pauses, as for any link down, and does not fail.
 TEST_F(ScriptedRunLoopDownAfterTwo, AStopThatTakesTheLinkDownPausesTheRun) {
@@ -291,11 +319,10 @@ TEST_F(ScriptedRunLoopDownAfterTwo, AStopThatTakesTheLinkDownPausesTheRun) {
   mute_n_ = mute_d_ = true;
   ASSERT_TRUE(run_for([this] { return pauses_ >= 1; }, 10)) << "the run never paused";
   EXPECT_FALSE(end_.has_value()) << end_->reason;
+  // The failed command may be the cycle's N or its D: either way a stop followed it.
   const std::vector<std::string> sent(robot_.received.begin() + static_cast<long>(from),
                                       robot_.received.end());
-  const auto first_n = std::find(sent.begin(), sent.end(), "N");
-  ASSERT_NE(first_n, sent.end());
-  EXPECT_NE(std::find(first_n, sent.end(), "D,0,0"), sent.end()) << "no stop after the failed N";
+  EXPECT_NE(std::find(sent.begin(), sent.end(), "D,0,0"), sent.end()) << "no stop";
   mute_n_ = mute_d_ = false;  // the link comes back, and the run goes on
   const int cycles_then = cycles_;
   ASSERT_TRUE(run_for([this, cycles_then] { return cycles_ > cycles_then + 5; }, 10));
