@@ -26,6 +26,7 @@ find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 
+include(GNUInstallDirs)
 include(cmake/coverd.cmake)
 
 add_subdirectory(config)
@@ -37,7 +38,6 @@ add_subdirectory(camera)
 add_subdirectory(daemon)
 add_subdirectory(systemd)
 
-include(GNUInstallDirs)
 install(DIRECTORY worlds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/coverd/worlds FILES_MATCHING PATTERN "*.json")
 install(FILES docs/khepera-protocol.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 

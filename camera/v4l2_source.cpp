@@ -196,7 +196,8 @@ ReadResult V4l2Source::read_colour(cv::Mat& out) {
 }
 
 void bound_v4l2_frame_wait(int read_timeout_ms) {
-  const int seconds = std::max(1, (read_timeout_ms + 999) / 1000);
+  // Never longer than OpenCV's own 10 s: the daemon's exit waits for one such read.
+  const int seconds = std::clamp((read_timeout_ms + 999) / 1000, 1, 10);
   ::setenv("OPENCV_VIDEOIO_V4L_SELECT_TIMEOUT", std::to_string(seconds).c_str(), 0);
 }
 

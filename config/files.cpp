@@ -120,15 +120,19 @@ namespace {
 std::string openers_of(const std::filesystem::path& target, const std::string& self) {
   namespace fs = std::filesystem;
   std::string found;
+  // With error codes throughout: a process that ends mid-scan takes its /proc folder with it,
+  // and a range-for's increment would throw.
+  const fs::directory_iterator end;
   std::error_code ec;
-  for (const auto& proc : fs::directory_iterator("/proc", ec)) {
-    const std::string name = proc.path().filename();
+  for (fs::directory_iterator proc("/proc", ec); !ec && proc != end; proc.increment(ec)) {
+    const std::string name = proc->path().filename();
     if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
     if (name == self) continue;
     std::error_code fd_ec;
-    for (const auto& fd : fs::directory_iterator(proc.path() / "fd", fd_ec)) {
+    for (fs::directory_iterator fd(proc->path() / "fd", fd_ec); !fd_ec && fd != end;
+         fd.increment(fd_ec)) {
       std::error_code link_ec;
-      if (fs::read_symlink(fd.path(), link_ec) != target) continue;
+      if (fs::read_symlink(fd->path(), link_ec) != target) continue;
       if (!found.empty()) found += ", ";
       found += process_name(name);
       break;

@@ -213,6 +213,9 @@ asio::awaitable<std::error_code> Driver::write_line(std::string_view bytes) {
   if (abandoned_) co_return make_error_code(LinkError::down);
   if (!ec) co_return ec;
   if (ec == std::errc::operation_canceled) {
+    // Part of the line may be out ("D,8"): end it, so that the blind stop link_failed() writes
+    // is a line of its own and not the tail of a garbled one.
+    link_->write_now("\n");
     link_failed(make_error_code(LinkError::timeout), "write to " + opener_->describe() +
                                                          " did not complete within " +
                                                          std::to_string(allowed.count()) + " ms");

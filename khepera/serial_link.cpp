@@ -176,8 +176,11 @@ void SerialLink::close() {
   // link's baud (a stop written just before the close, say), or after 100 ms: an adapter that
   // no longer sends must not hold the daemon (TCSADRAIN would wait for ever).
   const int fd = port_.native_handle();
-  for (int i = 0, queued = 0; i < 20 && ::ioctl(fd, TIOCOUTQ, &queued) == 0 && queued > 0; ++i)
-    ::usleep(5000);
+  int queued = 0;
+  for (int i = 0; i < 20 && ::ioctl(fd, TIOCOUTQ, &queued) == 0 && queued > 0; ++i) ::usleep(5000);
+  // Still queued after 100 ms, the adapter has stopped sending: discard it, or close() would
+  // wait for the port's closing_wait (30 s on usb-serial) with the daemon's thread.
+  if (::ioctl(fd, TIOCOUTQ, &queued) == 0 && queued > 0) ::tcflush(fd, TCOFLUSH);
   if (saved_) ::tcsetattr(fd, TCSANOW, &*saved_);
   boost::system::error_code ignored;
   port_.close(ignored);

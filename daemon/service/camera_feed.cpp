@@ -144,6 +144,12 @@ void CameraFeed::map_png(std::size_t max_bytes, PngDone done) {
   push({Op::png, nullptr, std::move(done), {}, max_bytes, nullptr});
 }
 
+std::optional<CoverageAreas> CameraFeed::written_areas(const std::string& map_path) const {
+  std::lock_guard lock(areas_mutex_);
+  const auto it = written_areas_.find(map_path);
+  return it == written_areas_.end() ? std::nullopt : std::optional<CoverageAreas>(it->second);
+}
+
 bool CameraFeed::behind() const {
   const double mapped = mapped_until_s_.load();
   if (mapped < 0.0 || !true_position_) return false;
@@ -358,6 +364,10 @@ void CameraFeed::execute(Command& c) {
         final_areas =
             CoverageAreas{static_cast<double>(a.total_px), static_cast<double>(a.obstacle_px),
                           static_cast<double>(a.covered_px)};
+        if (why.empty() && !c.path.empty()) {
+          std::lock_guard lock(areas_mutex_);
+          written_areas_[c.path] = *final_areas;
+        }
       }
       if (c.end_done)
         post([done = std::move(c.end_done), why, final_areas] {

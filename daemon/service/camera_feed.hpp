@@ -24,6 +24,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <map>
 #include <mutex>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -64,6 +65,7 @@ class CameraFeed final : public CoverageFeed {
   void capture_reference(Done done) override;
   void map_png(std::size_t max_bytes, PngDone done) override;
   bool behind() const override;
+  std::optional<CoverageAreas> written_areas(const std::string& map_path) const override;
 
  private:
   enum class Op { begin_run, end_run, reference, png };
@@ -106,9 +108,10 @@ class CameraFeed final : public CoverageFeed {
   bool quit_ = false;
   TruePositionFn true_position_;  // set before start()
 
-  // shared: the latest areas
-  std::mutex areas_mutex_;
+  // shared: the latest areas, and those of each map end_run wrote (by path)
+  mutable std::mutex areas_mutex_;
   CoverageAreas latest_areas_;
+  std::map<std::string, CoverageAreas> written_areas_;
   std::atomic<bool> areas_pending_{false};
 
   // camera thread

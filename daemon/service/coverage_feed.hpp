@@ -67,6 +67,11 @@ class CoverageFeed {
   // `map_path`, the final false-colour map is written there (even when stop() follows at once);
   // `done` (may be empty) says whether it was, with the areas of the map as written.
   virtual void end_run(std::string map_path, EndDone done) = 0;
+  // After stop(): the areas of the map that end_run wrote to `map_path`, for a run whose end
+  // was not answered because stop() came first (the daemon's exit). None if it wrote none.
+  virtual std::optional<CoverageAreas> written_areas(const std::string& /*map_path*/) const {
+    return std::nullopt;
+  }
   // Capture a new reference frame (no run active).
   virtual void capture_reference(Done done) = 0;
   // The current false-colour map as PNG bytes, at most `max_bytes` of them: a map whose PNG

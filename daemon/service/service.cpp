@@ -231,10 +231,12 @@ void Service::finish_shutdown() {
   feed_->stop();
   while (!ending_.empty()) {
     const std::string id = ending_.begin()->first;
+    const std::string map_path = (ending_.begin()->second.dir / "map.png").string();
     std::error_code ec;
-    const bool written = std::filesystem::exists(ending_.begin()->second.dir / "map.png", ec);
+    const bool written = std::filesystem::exists(map_path, ec);
     complete_run_end(
-        id, written ? std::nullopt : std::optional<std::string>("the daemon stopped first"));
+        id, written ? std::nullopt : std::optional<std::string>("the daemon stopped first"),
+        feed_->written_areas(map_path));
   }
   if (http_) http_->stop();
   if (server_) server_->stop();

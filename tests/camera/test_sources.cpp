@@ -98,6 +98,9 @@ TEST(V4l2Source, TheDeviceWaitIsBoundedByTheReadTimeout) {
   ::unsetenv(name);
   bound_v4l2_frame_wait(10);
   EXPECT_STREQ(std::getenv(name), "1");
+  ::unsetenv(name);
+  bound_v4l2_frame_wait(60000);
+  EXPECT_STREQ(std::getenv(name), "10") << "never longer than OpenCV's own wait";
   ::setenv(name, "5", 1);
   bound_v4l2_frame_wait(2000);
   EXPECT_STREQ(std::getenv(name), "5");

@@ -26,7 +26,7 @@ target_include_directories(test_jsonrpc_corpus PRIVATE ${PROJECT_SOURCE_DIR}/tes
 # Faults and load (issue 6): the daemon killed, its records unwritable, many clients.
 coverd_test(test_daemon_faults
   SOURCES test_process_faults.cpp test_records_faults.cpp test_load.cpp
-  DEPS coverd_service)
+  DEPS coverd_service opencv_core opencv_imgcodecs)
 target_include_directories(test_daemon_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_dependencies(test_daemon_faults coverd khepera-emu)
 

@@ -4,8 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
 #include <thread>
 
+#include "camera/map_image.hpp"
 #include "daemon/daemon_fixture.hpp"
 
 namespace coverd::testing {
@@ -290,6 +292,31 @@ TEST(RecordsFaults, TheRunsEndIsAnnouncedOnceItsRecordIsComplete) {
     }
   }
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
+// The summary's figures are those of the map.png written with it, also when the run ends by
+// the daemon's exit (systemctl stop): A_r is the map's covered pixels, counted in the image.
+TEST(RecordsFaults, ASummaryWrittenAtExitCountsTheMapItIsWrittenWith) {
+  const DaemonSetup setup = paced_setup("sim");
+  RunningDaemon d(setup);
+  ASSERT_TRUE(d.ready);
+  const std::string run = start_run(d.client);
+  ASSERT_FALSE(run.empty());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const auto stopped = d.daemon.terminate();
+  ASSERT_EQ(stopped.code, 0) << stopped.err;
+  const json summary = read_json(d.dir / ("runs/" + run + "/summary.json"));
+  ASSERT_TRUE(summary["A_r"].is_number()) << summary.dump();
+  const cv::Mat image = cv::imread(d.dir / ("runs/" + run + "/map.png"), cv::IMREAD_COLOR);
+  ASSERT_FALSE(image.empty());
+  const int map_rows = image.rows - camera::kCaptionPx;
+  ASSERT_GT(map_rows, 0);
+  double covered = 0;
+  for (int y = 0; y < map_rows; ++y)
+    for (int x = 0; x < image.cols; ++x)
+      if (image.at<cv::Vec3b>(y, x) == camera::kCoveredColour) ++covered;
+  EXPECT_EQ(summary["A_r"].get<double>(), covered);
+  EXPECT_GT(covered, 0.0);
 }
 
 }  // namespace

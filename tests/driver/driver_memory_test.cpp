@@ -430,6 +430,9 @@ TEST_F(DriverFixture, AWriteThatNeverCompletesTakesTheLinkDown) {
   EXPECT_NE(d.last_error().find("write to stalling link did not complete within"),
             std::string::npos)
       << d.last_error();
+  // The cut line is ended first, so that the stop is a line of its own.
+  ASSERT_GE(state->written.size(), 2u);
+  EXPECT_EQ(state->written[state->written.size() - 2], "!");
   EXPECT_EQ(state->written.back(), "!D,0,0");
   // A connection whose very first write stalls fails the same way.
   Driver fresh(io.get_executor(), std::make_unique<StallingOpener>(io.get_executor(), state),
