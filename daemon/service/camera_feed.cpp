@@ -395,7 +395,8 @@ void CameraFeed::execute(Command& c) {
       std::string why;
       int shrink = map_shrink_;
       if (!map_) {
-        why = "no run has started since the daemon started";
+        why = runs_begun_ == 0 ? "no run has started since the daemon started"
+                               : "the last run's camera could not begin a map";
       } else if (png_cache_ && png_cache_->run == runs_begun_ &&
                  png_cache_->frames == map_->frames() && png_cache_->max_bytes == c.max_bytes) {
         png = png_cache_->png;
