@@ -210,6 +210,13 @@ std::optional<rpc::Error> Service::start_run(const std::string& name, std::strin
       on_run_end(end);
       return;
     }
+    // What the reference shows as obstacles: a tray lit too dimly for its red to read as red
+    // shows none, and every figure then counts the blocks as floor never covered.
+    if (areas_ && areas_->total_px > 0)
+      spdlog::info(
+          "run {}: the camera's reference shows {:.1f} % of the map as obstacles (A_o "
+          "{:.0f} px)",
+          id, 100.0 * areas_->obstacle_px / areas_->total_px, areas_->obstacle_px);
     loop_->begin_run();
   });
   update_status();
