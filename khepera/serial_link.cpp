@@ -78,6 +78,11 @@ bool is_supported_baud(int baud) {
   return baud_constant(baud) != B0;
 }
 
+bool is_pty(const std::string& path) {
+  std::error_code ec;
+  return std::filesystem::canonical(path, ec).string().starts_with("/dev/pts/");
+}
+
 std::unique_ptr<SerialLink> SerialLink::open(const asio::any_io_executor& ex,
                                              const std::string& path, int baud, std::error_code& ec,
                                              std::string& detail) {
@@ -104,8 +109,7 @@ std::unique_ptr<SerialLink> SerialLink::open(const asio::any_io_executor& ex,
     detail = held ? with_holders(path) : "cannot lock " + path + ": " + ec.message();
     return nullptr;
   }
-  std::error_code canon_ec;
-  const bool pty = std::filesystem::canonical(path, canon_ec).string().starts_with("/dev/pts/");
+  const bool pty = is_pty(path);
   // A program that opened the port before us without a lock (ModemManager probing a new
   // adapter, a forgotten minicom) would take the robot's replies and answer with its own bytes.
   // A pty is open in its emulator by design.

@@ -18,6 +18,10 @@ namespace coverd::khepera {
 // The baud rates the Khepera I/II accept (khepera-protocol.md section 1).
 bool is_supported_baud(int baud);
 
+// Whether `path` leads to a pseudo-terminal's slave (/dev/pts/N): an emulator's line, which
+// the emulator keeps open itself, not a real serial port.
+bool is_pty(const std::string& path);
+
 class SerialLink final : public ByteLink {
  public:
   // Opens and configures `path`. On failure returns null and fills ec and detail.

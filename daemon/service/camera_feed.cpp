@@ -146,8 +146,8 @@ void CameraFeed::map_png(std::size_t max_bytes, PngDone done) {
 
 std::optional<CoverageAreas> CameraFeed::written_areas(const std::string& map_path) const {
   std::lock_guard lock(areas_mutex_);
-  const auto it = written_areas_.find(map_path);
-  return it == written_areas_.end() ? std::nullopt : std::optional<CoverageAreas>(it->second);
+  if (!last_written_ || last_written_->first != map_path) return std::nullopt;
+  return last_written_->second;
 }
 
 bool CameraFeed::behind() const {
@@ -174,12 +174,17 @@ void CameraFeed::set_link(bool up, const std::string& message) {
   });
 }
 
-void CameraFeed::post_areas() {
+CoverageAreas CameraFeed::map_areas() const {
   const camera::MapAreas a = map_->areas();
+  return {static_cast<double>(a.total_px), static_cast<double>(a.obstacle_px),
+          static_cast<double>(a.covered_px)};
+}
+
+void CameraFeed::post_areas() {
+  const CoverageAreas areas = map_areas();
   {
     std::lock_guard lock(areas_mutex_);
-    latest_areas_ = {static_cast<double>(a.total_px), static_cast<double>(a.obstacle_px),
-                     static_cast<double>(a.covered_px)};
+    latest_areas_ = areas;
   }
   if (areas_pending_.exchange(true)) return;
   post([this] {
@@ -360,13 +365,10 @@ void CameraFeed::execute(Command& c) {
       std::optional<CoverageAreas> final_areas;
       if (map_) {
         post_areas();
-        const camera::MapAreas a = map_->areas();
-        final_areas =
-            CoverageAreas{static_cast<double>(a.total_px), static_cast<double>(a.obstacle_px),
-                          static_cast<double>(a.covered_px)};
+        final_areas = map_areas();
         if (why.empty() && !c.path.empty()) {
           std::lock_guard lock(areas_mutex_);
-          written_areas_[c.path] = *final_areas;
+          last_written_ = {c.path, *final_areas};
         }
       }
       if (c.end_done)

@@ -24,7 +24,6 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
-#include <map>
 #include <mutex>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -86,6 +85,7 @@ class CameraFeed final : public CoverageFeed {
   std::string take_reference(cv::Mat& reference);  // a frame now, as BGR; or why there is none
   bool ensure_source();                            // camera thread
   void set_link(bool up, const std::string& message);
+  CoverageAreas map_areas() const;  // map_'s, camera thread
   void post_areas();
   void post(std::function<void()> f);
   std::string begin_map();  // camera thread: "" or what went wrong
@@ -108,10 +108,12 @@ class CameraFeed final : public CoverageFeed {
   bool quit_ = false;
   TruePositionFn true_position_;  // set before start()
 
-  // shared: the latest areas, and those of each map end_run wrote (by path)
+  // shared: the latest areas, and those of the last map end_run wrote, with its path: the run
+  // whose end the daemon's exit may leave unanswered (any earlier one falls back to the last
+  // areas posted)
   mutable std::mutex areas_mutex_;
   CoverageAreas latest_areas_;
-  std::map<std::string, CoverageAreas> written_areas_;
+  std::optional<std::pair<std::string, CoverageAreas>> last_written_;
   std::atomic<bool> areas_pending_{false};
 
   // camera thread

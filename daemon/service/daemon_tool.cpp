@@ -20,6 +20,7 @@
 #include "daemon/service/notify.hpp"
 #include "daemon/service/service.hpp"
 #include "daemon/service/tools.hpp"
+#include "khepera/serial_link.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -82,10 +83,8 @@ std::vector<std::string> config_warnings(const Loaded& loaded) {
   const auto& c = loaded.config;
   std::vector<std::string> out;
   if (c.serial.device == "emulator") return out;
-  std::error_code ec;
-  const bool pty =
-      std::filesystem::canonical(c.serial.device, ec).string().starts_with("/dev/pts/");
-  if (!pty && (c.emulator.clock == config::EmulatorClock::lockstep || c.emulator.speedup != 1.0))
+  if (!khepera::is_pty(c.serial.device) &&
+      (c.emulator.clock == config::EmulatorClock::lockstep || c.emulator.speedup != 1.0))
     out.push_back("emulator.clock and emulator.speedup pace the run loop for an emulator, and " +
                   c.serial.device +
                   " is no pty: a real robot needs the realtime clock at speedup 1");

@@ -187,8 +187,7 @@ void Service::shutdown(std::function<void()> done) {
   loop_->shutdown([this] { finish_shutdown(); });
   // With the link down the loop may sit in a reconnect backoff: do not wait for it. With it up,
   // wait as long as a stop may take to be answered or given up (two commands, each with its
-  // retries), at least 1.5 s.
-  // Never longer than 6 s, inside the unit's TimeoutStopSec=10s: past that the driver is
+  // retries), from 1.5 s to 6 s, inside the unit's TimeoutStopSec=10s: past that the driver is
   // abandoned, with a blind stop, and the summary written.
   const auto& serial = options_.config.serial;
   shutdown_timer_.expires_after(
