@@ -67,16 +67,24 @@ TEST(CameraFeed, RendersTheTruePoseIntoTheMapAndWritesItsPng) {
     begun = true;
   });
   ASSERT_TRUE(run_until(io, [&] { return begun; }));
-  // Drive along y = 0.035 from x = 0.035 to 0.165 over 2 s of simulated time.
-  for (int i = 0; i <= 40; ++i) {
-    {
-      std::lock_guard lock(m);
-      pose = {0.05 * i, 0.035 + 0.13 * i / 40.0, 0.035};
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    io.restart();
-    io.poll();
+  // Drive along y = 0.035 from x = 0.035 to 0.165 over 2 s of simulated time, one pose a
+  // frame. Each waits for the map to come within two frames of it (behind(), as a lockstep run
+  // does), so a loaded machine skips no stretch of the path; the first for its first frame.
+  const auto set_pose = [&](const TruePosition& p) {
+    std::lock_guard lock(m);
+    pose = p;
+  };
+  set_pose({0.0, 0.035, 0.035});
+  ASSERT_TRUE(run_until(io, [&] { return !areas.empty() && areas.back().covered_px > 0.0; }));
+  for (int i = 1; i <= 40; ++i) {
+    set_pose({0.05 * i, 0.035 + 0.13 * i / 40.0, 0.035});
+    ASSERT_TRUE(run_until(io, [&] { return !feed.behind(); })) << "pose " << i;
   }
+  // Held at the end for a few frames more: the last pose is in the map, not two frames short.
+  set_pose({2.2, 0.165, 0.035});
+  ASSERT_TRUE(run_until(io, [&] { return !feed.behind(); }));
+  set_pose({2.4, 0.165, 0.035});
+  ASSERT_TRUE(run_until(io, [&] { return !feed.behind(); }));
   const std::string png = (dir / "map.png").string();
   bool ended = false;
   std::optional<CoverageAreas> final_areas;
