@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iterator>
+#include <ostream>
 #include <string>
 
 #include "config/robot_params.hpp"
@@ -63,6 +64,12 @@ struct WorldCase {
   double min_ideal, max_e_ideal;
   double min_noisy, max_e_noisy;  // means over seeds 1-4
 };
+
+// The world's name, not the struct's bytes (a pointer among them), in the test's listed name:
+// ctest's names stay the same from build to build.
+void PrintTo(const WorldCase& c, std::ostream* os) {
+  *os << c.world;
+}
 
 class WorldRun : public ::testing::TestWithParam<WorldCase> {};
 
