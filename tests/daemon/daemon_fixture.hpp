@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -113,13 +114,26 @@ struct Daemon {
   std::string socket;
   bool running = false;
 
+  // The daemon's temporary files (the built-in emulator's pty folder) go in the folder of its
+  // configuration, unless `env` says otherwise: none is left in /tmp by a daemon a test killed.
   Daemon(const std::string& config, std::string socket_path,
-         const std::vector<std::pair<std::string, std::string>>& env = {})
-      : child(spawn({kCoverd, "daemon", "--config", config}, env)), socket(std::move(socket_path)) {
+         std::vector<std::pair<std::string, std::string>> env = {})
+      : child(spawn({kCoverd, "daemon", "--config", config}, with_tmpdir(config, std::move(env)))),
+        socket(std::move(socket_path)) {
     running = wait_for_socket(socket, std::chrono::seconds(10));
   }
+  // Stopped as systemd stops it, so every test's daemon also goes through its shutdown (under
+  // the sanitizers, the leak check with it).
   ~Daemon() {
-    if (running) stop(SIGKILL);
+    if (running) stop(SIGTERM);
+  }
+  static std::vector<std::pair<std::string, std::string>> with_tmpdir(
+      const std::string& config, std::vector<std::pair<std::string, std::string>> env) {
+    const bool set =
+        std::any_of(env.begin(), env.end(), [](const auto& kv) { return kv.first == "TMPDIR"; });
+    const fs::path folder = fs::path(config).parent_path();
+    if (!set && !folder.empty()) env.emplace_back("TMPDIR", folder.string());
+    return env;
   }
   int stop(int sig = SIGTERM, std::string* err = nullptr) {
     running = false;

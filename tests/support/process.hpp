@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <stdexcept>
 #include <string>
@@ -35,18 +36,35 @@ struct Child {
     return line;
   }
 
-  // Sends `sig` (0 for none), collects the rest of the output and the exit status.
-  int finish(int sig, std::string* out = nullptr, std::string* err = nullptr) {
+  // Sends `sig` (0 for none), collects the rest of the output and the exit status. Both pipes
+  // are read together, so a child writing much to one is never stuck on it while the other is
+  // read. A child sent a signal that has not ended `grace` later is killed (a test that hangs
+  // there fails in seconds, not at ctest's timeout).
+  int finish(int sig, std::string* out = nullptr, std::string* err = nullptr,
+             std::chrono::milliseconds grace = std::chrono::seconds(20)) {
     if (sig) ::kill(pid, sig);
-    auto drain = [](int fd, std::string* into) {
-      char buf[4096];
-      ssize_t n;
-      while ((n = ::read(fd, buf, sizeof buf)) > 0)
-        if (into) into->append(buf, static_cast<std::size_t>(n));
-      ::close(fd);
-    };
-    drain(out_fd, out);
-    drain(err_fd, err);
+    const auto kill_at = std::chrono::steady_clock::now() + grace;
+    bool killed = sig == 0 || sig == SIGKILL;
+    std::string* into[2] = {out, err};
+    pollfd fds[2] = {{out_fd, POLLIN, 0}, {err_fd, POLLIN, 0}};
+    while (fds[0].fd >= 0 || fds[1].fd >= 0) {
+      if (!killed && std::chrono::steady_clock::now() >= kill_at) {
+        ::kill(pid, SIGKILL);
+        killed = true;
+      }
+      if (::poll(fds, 2, 100) < 0 && errno != EINTR) break;
+      for (int k = 0; k < 2; ++k) {
+        if (fds[k].fd < 0 || fds[k].revents == 0) continue;
+        char buf[4096];
+        const ssize_t n = ::read(fds[k].fd, buf, sizeof buf);
+        if (n > 0) {
+          if (into[k]) into[k]->append(buf, static_cast<std::size_t>(n));
+        } else {
+          ::close(fds[k].fd);
+          fds[k].fd = -1;  // poll skips it
+        }
+      }
+    }
     int status = 0;
     ::waitpid(pid, &status, 0);
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
