@@ -281,7 +281,9 @@ TEST(HostileInput, EachMalformedRequestGetsItsAnswerAndTheNextClientIsServed) {
 
 // --- idle timeout before the first request -----------------------------------------------------
 
-constexpr int kIdleMs = 300;
+// Long enough that a test client slowed by a loaded machine (the sanitizer builds on 2 cores)
+// sends its first request in time; short enough for the closes to come quickly.
+constexpr int kIdleMs = 1000;
 
 class IdleTimeout : public ::testing::Test {
  protected:

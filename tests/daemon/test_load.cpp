@@ -166,8 +166,13 @@ TEST(Load, SubscribersAndStuckClientsDoNotSlowTheControlLoop) {
     std::vector<std::unique_ptr<RpcClient>> stuck;
     for (int i = 0; i < kReaders; ++i) readers.push_back(std::make_unique<Reader>(daemon.socket));
     for (int i = 0; i < kStuck; ++i) stuck.push_back(stuck_client(daemon.socket));
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    EXPECT_EQ(control.call("status")["result"]["clients"], 1 + kReaders + kStuck);
+    // Every client counted (connected clients are accepted as the loop gets to them).
+    nlohmann::json clients;
+    for (int i = 0; i < 150 && clients != 1 + kReaders + kStuck; ++i) {
+      if (i > 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      clients = control.call("status")["result"]["clients"];
+    }
+    EXPECT_EQ(clients, 1 + kReaders + kStuck);
     loaded.push_back(measure(control, pid, kWindow));
     rss_loaded = std::max(rss_loaded, rss_kib(pid));
     for (const auto& r : readers) reader_events += r->events;
