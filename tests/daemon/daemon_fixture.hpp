@@ -78,10 +78,14 @@ inline std::string write_config(const TempDir& dir, const DaemonSetup& s) {
   return path;
 }
 
-// The daemon connects its robot link right after it starts: wait (up to 2 s) until it is up.
-inline void wait_serial_up(RpcClient& client) {
-  for (int i = 0; i < 100; ++i) {
-    if (client.call("status")["result"]["link"]["serial"]["state"] == "up") return;
+// The daemon connects its robot link right after it starts: wait (up to `limit`) until it is
+// up. Whether it came up.
+inline bool wait_serial_up(RpcClient& client,
+                           std::chrono::milliseconds limit = std::chrono::seconds(2)) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  for (;;) {
+    if (client.call("status")["result"]["link"]["serial"]["state"] == "up") return true;
+    if (std::chrono::steady_clock::now() >= end) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
 }

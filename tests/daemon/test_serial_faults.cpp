@@ -301,12 +301,7 @@ TEST(SerialFaults, WithOnLinkLossFailALostLineFailsTheRunAndTheRobotIsStoppedOnR
   EXPECT_NE((*r.end)["reason"].get<std::string>().find("on_link_loss"), std::string::npos)
       << r.end->dump();
   // The daemon reconnects after the run (its idle poll) and stops the robot first.
-  bool up = false;
-  for (int i = 0; i < 100 && !up; ++i) {
-    up = rig.client->call("status")["result"]["link"]["serial"]["state"] == "up";
-    if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  EXPECT_TRUE(up) << "the link did not come back";
+  EXPECT_TRUE(wait_serial_up(*rig.client, std::chrono::seconds(5))) << "the link did not come back";
   rig.stop_emulator();
   const auto after = commands_after(read_jsonl(rig.dir / "commands.jsonl"), "disconnect: back on");
   ASSERT_FALSE(after.empty());
@@ -345,7 +340,9 @@ TEST(SerialFaults, APauseLongerThanLinkLossTimeoutFailsTheRunWhileTheLineIsStill
   EXPECT_LT(failed_after_s, 3.5);  // before the line is back (4 s)
   std::printf("pause timeout 1.5 s: the run failed %.2f s after the link went down\n",
               failed_after_s);
-  std::this_thread::sleep_for(std::chrono::seconds(4));  // the line comes back meanwhile
+  // The line comes back (4 s after it went) and the daemon reconnects at its idle poll.
+  EXPECT_TRUE(wait_serial_up(*rig.client, std::chrono::seconds(10)))
+      << "the link did not come back";
   rig.stop_emulator();
   const auto after = commands_after(read_jsonl(rig.dir / "commands.jsonl"), "disconnect: back on");
   ASSERT_FALSE(after.empty()) << "the daemon did not reconnect";
