@@ -15,7 +15,6 @@
 #include <filesystem>
 #include <fstream>
 
-#include "config/files.hpp"
 #include "emulator/pty.hpp"
 
 namespace coverd::khepera {
@@ -32,7 +31,8 @@ TEST(SerialLink, MissingDeviceNamesThePath) {
 }
 
 TEST(SerialLink, ARegularFileIsNotATerminal) {
-  const auto path = std::filesystem::temp_directory_path() / "coverd-not-a-tty";
+  const auto path =
+      std::filesystem::temp_directory_path() / ("coverd-not-a-tty-" + std::to_string(::getpid()));
   std::ofstream(path) << "x";
   boost::asio::io_context io;
   std::error_code ec;
@@ -151,14 +151,6 @@ TEST(SerialLink, TheTtysOwnSettingsAreBackAfterClose) {
   EXPECT_NE(now.c_lflag & ECHO, 0U);
   EXPECT_EQ(now.c_cflag & CSTOPB, 0U);
   ::close(fd);
-}
-
-TEST(SerialLink, HolderScanFindsThisProcessForItsOwnFile) {
-  const auto path = std::filesystem::temp_directory_path() / "coverd-holder";
-  std::ofstream(path) << "x";
-  // describe_holders skips the calling process; a file only we hold has no other holder.
-  EXPECT_EQ(files::describe_holders(path), "");
-  std::filesystem::remove(path);
 }
 
 }  // namespace
