@@ -177,7 +177,7 @@ void CameraFeed::set_link(bool up, const std::string& message) {
 CoverageAreas CameraFeed::map_areas() const {
   const camera::MapAreas a = map_->areas();
   return {static_cast<double>(a.total_px), static_cast<double>(a.obstacle_px),
-          static_cast<double>(a.covered_px)};
+          static_cast<double>(a.covered_px), map_->frames()};
 }
 
 void CameraFeed::post_areas() {

@@ -7,6 +7,7 @@
 //
 // Every function is called on the io_context's thread and every callback is delivered there.
 
+#include <cstddef>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -22,6 +23,8 @@ struct CoverageAreas {
   double total_px = 0.0;     // A_t
   double obstacle_px = 0.0;  // A_o
   double covered_px = 0.0;   // A_r
+  // Frames mapped into this run's map: with none, A_r says nothing of the run (no C yet).
+  std::size_t frames = 0;
 };
 
 // Where the robot truly is (replay mode: the built-in emulator's truth), in world metres at

@@ -301,8 +301,12 @@ json link_stats_json(const khepera::DriverStats& st) {
 void Service::put_figures(json& m, double d_a_m, const std::optional<CoverageAreas>& areas) const {
   double floor_m2 = floor_area_m2_;
   double c = std::nan("");
+  // A map that has taken no frame yet (a camera that has delivered none this run) measured
+  // nothing: no C, rather than 0 %. Its reference still gives the floor.
+  const bool measured = areas && areas->frames > 0;
   if (areas) {
-    c = metrics::coverage_percent(areas->total_px, areas->obstacle_px, areas->covered_px);
+    if (measured)
+      c = metrics::coverage_percent(areas->total_px, areas->obstacle_px, areas->covered_px);
     if (areas->total_px > 0)
       floor_m2 = arena_area_m2_ * (areas->total_px - areas->obstacle_px) / areas->total_px;
   }
@@ -313,7 +317,7 @@ void Service::put_figures(json& m, double d_a_m, const std::optional<CoverageAre
   m["E"] = number_or_null(metrics::efficiency(d_a_m, d_m, c));
   m["A_t"] = areas ? json(areas->total_px) : json();
   m["A_o"] = areas ? json(areas->obstacle_px) : json();
-  m["A_r"] = areas ? json(areas->covered_px) : json();
+  m["A_r"] = measured ? json(areas->covered_px) : json();
 }
 
 json Service::metrics_params(const CycleSample& s, const std::string& state) {

@@ -191,6 +191,50 @@ TEST(CameraFaults, ARunWhoseMapCannotBeginHasNoCNotTheLastRuns) {
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 
+// A camera that delivers no frame all run long measured nothing: the run's C, A_r and E are
+// null, not 0 %, while A_t and A_o (from its reference) and D_m are known.
+TEST(CameraFaults, ARunWithoutAFrameHasNoCNotZero) {
+  TempDir dir;
+  const json video = render_one_strip(dir);
+  ASSERT_FALSE(video.is_null());
+  DaemonSetup setup;                          // lockstep on the small tray
+  setup.camera = "v4l2:" + (dir / "video9");  // never there
+  setup.extra = {{"camera",
+                  {{"corners", read_json(video["config"])["camera"]["corners"]},
+                   {"reference", video["reference"]},
+                   {"retry_ms", 100},
+                   {"read_timeout_ms", 200}}}};
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  wait_serial_up(client);
+  ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"metrics", "run"}}})), 0);
+  const std::string id = start_run(client);
+  ASSERT_FALSE(id.empty());
+  int metrics = 0;
+  std::optional<json> end;
+  while (!end) {
+    auto e = client.next(std::chrono::seconds(30));
+    ASSERT_TRUE(e) << "the run did not end";
+    if (!e->contains("method")) continue;
+    const json& p = (*e)["params"];
+    if ((*e)["method"] == "metrics" && p["run"] == id) {
+      ++metrics;
+      EXPECT_TRUE(p["C"].is_null() && p["A_r"].is_null() && p["E"].is_null()) << p.dump();
+    }
+    if ((*e)["method"] == "run" && p["run"] == id && p["state"] != "started") end = p;
+  }
+  EXPECT_GT(metrics, 0);
+  const json summary = read_json(dir / ("runs/" + id + "/summary.json"));
+  EXPECT_TRUE(summary["C"].is_null()) << summary.dump();
+  EXPECT_TRUE(summary["A_r"].is_null()) << summary.dump();
+  EXPECT_TRUE(summary["E"].is_null()) << summary.dump();
+  EXPECT_TRUE(summary["A_t"].is_number() && summary["A_o"].is_number()) << summary.dump();
+  EXPECT_GT(summary["A_o"].get<double>(), 0.0) << "the reference's blocks";
+  EXPECT_TRUE(summary["D_m"].is_number()) << summary.dump();
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
 TEST(CameraFaults, AMissingCameraDeviceIsReportedDownAndTheRunGoesOnFromOdometry) {
   TempDir dir;
   DaemonSetup setup;

@@ -132,13 +132,21 @@ TEST(DaemonCamera, ReplayModeSimStreamsRisingCoverageAndServesTheMap) {
   ASSERT_GE(metrics.size(), 3u);
   std::vector<double> c;
   for (const auto& m : metrics) {
+    ASSERT_TRUE(m["A_t"].is_number() && m["A_o"].is_number()) << m.dump();
+    // Before the run's map has its first frame nothing is measured: C, A_r and E are null (not
+    // 0 %), and only then.
+    if (c.empty() && m["C"].is_null()) {
+      EXPECT_TRUE(m["A_r"].is_null() && m["E"].is_null()) << m.dump();
+      continue;
+    }
     ASSERT_TRUE(m["C"].is_number()) << m.dump();
-    if (m["C"].get<double>() > 0) {  // C = 0 (the run's first cycle) leaves E null
+    if (m["C"].get<double>() > 0) {  // C = 0 leaves E null
       ASSERT_TRUE(m["E"].is_number()) << m.dump();
     }
-    ASSERT_TRUE(m["A_t"].is_number() && m["A_o"].is_number() && m["A_r"].is_number());
+    ASSERT_TRUE(m["A_r"].is_number()) << m.dump();
     c.push_back(m["C"]);
   }
+  ASSERT_GE(c.size(), 3u);
   for (std::size_t i = 1; i < c.size(); ++i) EXPECT_GE(c[i], c[i - 1]) << "at " << i;
   EXPECT_GT(c.back(), c.front() + 20.0);
   // The run waits for the renderer and the coverage map, however slow they are (a sanitizer's
