@@ -1,5 +1,6 @@
 #include "daemon/service/control_server.hpp"
 
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -68,6 +69,7 @@ class Session : public std::enable_shared_from_this<Session> {
     if (closed_) return;
     closed_ = true;
     idle_timer_.cancel();
+    hangup_timer_.cancel();
     boost::system::error_code ignored;
     socket_.shutdown(stream::socket::shutdown_both, ignored);
     socket_.close(ignored);
@@ -115,10 +117,33 @@ class Session : public std::enable_shared_from_this<Session> {
     if (closing_ || closed_) co_return;
     if (ec == asio::error::eof) {  // the client's side is shut: answer what it asked, then close
       peer_done_ = true;
-      if (unanswered_ == 0 && topics == 0) close_after_flush();
+      if (unanswered_ == 0 && topics == 0) {
+        close_after_flush();
+      } else if (topics != 0) {
+        watch_hangup();
+      }
       co_return;
     }
     close();
+  }
+
+  // A subscriber's end of input is either a shut sending side (`socat` at the end of what it
+  // sends: it still reads the events) or the client gone (a `coverctl tail` stopped), which
+  // reads the same. Gone, its socket is hung up: checked now and every second, so a gone
+  // subscriber does not hold its client slot until the next event's write fails (an idle
+  // daemon writes none, and the slots could all be held by clients long gone).
+  void watch_hangup() {
+    if (closed_ || closing_) return;
+    pollfd p{socket_.native_handle(), POLLOUT, 0};
+    if (::poll(&p, 1, 0) > 0 && (p.revents & (POLLHUP | POLLERR)) != 0) {
+      close();
+      return;
+    }
+    hangup_timer_.expires_after(std::chrono::seconds(1));
+    hangup_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
+      const auto self = weak.lock();
+      if (!ec && self) self->watch_hangup();
+    });
   }
 
   void handle_line(std::string_view line) {
@@ -189,6 +214,7 @@ class Session : public std::enable_shared_from_this<Session> {
   ControlServer* server_;
   stream::socket socket_;
   asio::steady_timer idle_timer_{socket_.get_executor()};
+  asio::steady_timer hangup_timer_{socket_.get_executor()};  // watch_hangup()
   PeerCredentials peer_;
   OutboundQueue queue_;
   std::string pending_;

@@ -164,6 +164,36 @@ TEST_F(ServerTest, AClientThatShutsItsSideGetsEveryAnswerInFullThenTheEnd) {
   EXPECT_EQ(lines[2]["result"]["later"], true);
 }
 
+// A subscriber whose input ended is kept while it still reads (a shut sending side, as socat's),
+// and let go once it is gone (a stopped `coverctl tail`) with no event to write: an idle daemon
+// writes none, and gone subscribers held their slots until every client was refused.
+TEST_F(ServerTest, AGoneSubscriberFreesItsSlotWithoutAnEventAndAHalfClosedOneStays) {
+  const auto clients = [this] { return on_io([this] { return server_->stats().clients; }); };
+  const auto wait_clients = [&](std::size_t n) {
+    for (int i = 0; i < 150 && clients() != n; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    return clients();
+  };
+  RpcClient gone(path_);
+  gone.next();
+  ASSERT_EQ(testing::error_code(gone.call("subscribe", {{"topics", {"run"}}})), 0);
+  RpcClient half(path_);
+  half.next();
+  ASSERT_EQ(testing::error_code(half.call("subscribe", {{"topics", {"run"}}})), 0);
+  ASSERT_EQ(::shutdown(half.fd(), SHUT_WR), 0);
+  ASSERT_EQ(wait_clients(2), 2U);
+  gone.close();
+  EXPECT_EQ(wait_clients(1), 1U) << "the gone subscriber still holds its slot";
+  on_io([this] {
+    server_->publish(Topic::run, "run", {{"state", "finished"}});
+    return 0;
+  });
+  const auto event = half.next(std::chrono::seconds(5));
+  ASSERT_TRUE(event) << "the half-closed subscriber was dropped";
+  EXPECT_EQ((*event)["method"], "run");
+  EXPECT_EQ(clients(), 1U);
+}
+
 TEST_F(ServerTest, ASlowSubscriberLosesOldMetricsAndNeverBlocksThePublisher) {
   RpcClient slow(path_);
   slow.next();
