@@ -36,7 +36,14 @@ install(CODE "
          FILES \"\${_coverd_tmp}/\${_unit}\")
     file(REMOVE_RECURSE \"\${_coverd_tmp}\")
   endforeach()
-  file(INSTALL DESTINATION \"\${_coverd_etc}\" TYPE FILE FILES \"${CMAKE_CURRENT_SOURCE_DIR}/coverd.json\")
+  # The configuration is the lab's once installed: an update leaves it (the example is in the
+  # docs' examples, to compare with).
+  if(EXISTS \"\$ENV{DESTDIR}\${_coverd_etc}/coverd.json\")
+    message(STATUS \"Kept: \$ENV{DESTDIR}\${_coverd_etc}/coverd.json (installed before; the new example is \"
+                   \"${CMAKE_INSTALL_DOCDIR}/examples/coverd.json)\")
+  else()
+    file(INSTALL DESTINATION \"\${_coverd_etc}\" TYPE FILE FILES \"${CMAKE_CURRENT_SOURCE_DIR}/coverd.json\")
+  endif()
 ")
 install(FILES coverd.sysusers DESTINATION lib/sysusers.d RENAME coverd.conf)
 install(FILES coverd.tmpfiles DESTINATION lib/tmpfiles.d RENAME coverd.conf)

@@ -123,6 +123,14 @@ TEST(SystemdUnits, AnInstallNamesItsOwnPlaces) {
   EXPECT_TRUE(fs::is_regular_file(prefix / "lib/modules-load.d/coverd.conf"));
   EXPECT_TRUE(fs::is_regular_file(prefix / "lib/sysusers.d/coverd.conf"));
   EXPECT_EQ(run({COVERD_BINARY_DIR "/coverd", "daemon", "--check-config", config}).code, 0);
+  // Installed again (an update), the lab's edited configuration stays as it was edited.
+  std::ofstream(config, std::ios::app) << "\n";
+  const auto size = fs::file_size(config);
+  const auto again = run({"cmake", "-DCMAKE_INSTALL_PREFIX=" + prefix.string(), "-P",
+                          COVERD_BINARY_DIR "/systemd/cmake_install.cmake"});
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(fs::file_size(config), size) << "the installed configuration was replaced";
+  EXPECT_NE(again.out.find("Kept: " + config), std::string::npos) << again.out;
   fs::remove_all(prefix);
 }
 
