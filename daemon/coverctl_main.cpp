@@ -2,6 +2,7 @@
 
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
@@ -66,7 +67,18 @@ class Client {
     std::memcpy(addr.sun_path, path.data(), path.size());
     if (::connect(fd_.get(), reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
       const int err = errno;
-      if (err == ENOENT || err == ECONNREFUSED)
+      struct stat st {};
+      const bool exists = ::stat(path.c_str(), &st) == 0;
+      if (exists && !S_ISSOCK(st.st_mode))
+        throw Failure{kCannotConnect, path +
+                                          " is not a socket: --socket names the daemon's "
+                                          "control.socket"};
+      if (err == ENOENT)
+        throw Failure{kCannotConnect, "coverd is not running, or not on this socket: there is no " +
+                                          path +
+                                          " (start it with 'systemctl start coverd'; another "
+                                          "daemon's socket: --socket PATH)"};
+      if (err == ECONNREFUSED)
         throw Failure{kCannotConnect, "coverd is not running: nothing listens on " + path +
                                           " (start it with 'systemctl start coverd')"};
       if (err == EACCES || err == EPERM)
@@ -351,7 +363,7 @@ int main(int argc, char** argv) {
       json params = json::object();
       if (name) params["name"] = *name;
       const json r = client.call("start", params);
-      std::cout << "started run " << r.value("run", "?") << '\n';
+      std::cout << r.value("run", "?") << '\n';  // the id alone: id=$(coverctl start)
       return kOk;
     }
     if (command == "stop") {

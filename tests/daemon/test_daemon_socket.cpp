@@ -150,6 +150,11 @@ TEST_F(DaemonSocket, CoverctlExitCodes) {
   r = run({kCoverctl, "--socket", *dir_ / "nothing.sock", "status"});
   EXPECT_EQ(r.code, 3);
   EXPECT_NE(r.err.find("not running"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("there is no " + (*dir_ / "nothing.sock")), std::string::npos) << r.err;
+  // A path that is no socket at all (a mistyped --socket) is named as such.
+  r = run({kCoverctl, "--socket", dir_->path.string(), "status"});
+  EXPECT_EQ(r.code, 3);
+  EXPECT_NE(r.err.find("is not a socket"), std::string::npos) << r.err;
   // tail first: the lockstep run may end before a tail started after it would subscribe, and
   // tail then waits for the next run. It says so on stderr once it has subscribed.
   Child tail = spawn({kCoverctl, "--socket", s, "tail", "--json"});
@@ -166,13 +171,18 @@ TEST_F(DaemonSocket, CoverctlExitCodes) {
   EXPECT_NE(waiting.find("no run is active; waiting for one"), std::string::npos) << waiting;
   r = run({kCoverctl, "--socket", s, "start", "--name", "by coverctl"});
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("started run"), std::string::npos);
+  // The run's id alone, for a script's id=$(coverctl start).
+  ASSERT_FALSE(r.out.empty());
+  const std::string id = r.out.substr(0, r.out.size() - 1);
+  EXPECT_EQ(r.out, id + "\n");
+  EXPECT_EQ(id.find_first_of(" \t"), std::string::npos) << r.out;
   std::string tail_out;
   EXPECT_EQ(tail.finish(0, &tail_out), 0);  // the run ends by itself
   EXPECT_NE(tail_out.find("\"finished\""), std::string::npos) << tail_out;
   r = run({kCoverctl, "--socket", s, "runs"});
   EXPECT_EQ(r.code, 0);
   EXPECT_NE(r.out.find("by coverctl"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(id), std::string::npos) << r.out;
   r = run({kCoverctl, "--help"});
   EXPECT_EQ(r.code, 0);
   // --version before a command or after it, as --help.
