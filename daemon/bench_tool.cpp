@@ -11,6 +11,7 @@
 #include "daemon/cli.hpp"
 #include "daemon/robot_device.hpp"
 #include "daemon/tools.hpp"
+#include "khepera/serial_link.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -70,6 +71,8 @@ int bench_link(int argc, char** argv) {
   if (auto code = cli::parse_options("bench link", kBenchUsage, desc, argc, argv, vm)) return *code;
   if (!(seconds > 0.0 && seconds <= 3600.0))
     return cli::usage_error("bench link", "--seconds must be in (0, 3600]");
+  if (!khepera::is_supported_baud(device.baud))
+    return cli::usage_error("bench link", "--baud must be 9600, 19200, 38400, 57600 or 115200");
   device.world = config::paper_tray();
   device.emulator.clock = config::EmulatorClock::realtime;
 

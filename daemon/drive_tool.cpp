@@ -14,6 +14,7 @@
 #include "daemon/robot_device.hpp"
 #include "daemon/tools.hpp"
 #include "khepera/moves.hpp"
+#include "khepera/serial_link.hpp"
 
 namespace coverd::daemon {
 namespace {
@@ -135,6 +136,8 @@ int run_drive(int argc, char** argv) {
   if (!(o.side_m > 0.0 && o.side_m < 1.0))
     return cli::usage_error("drive", "--side-m must be in (0, 1)");
   if (!(o.device.emulator.speedup > 0.0)) return cli::usage_error("drive", "--speedup must be > 0");
+  if (!khepera::is_supported_baud(o.device.baud))
+    return cli::usage_error("drive", "--baud must be 9600, 19200, 38400, 57600 or 115200");
   try {
     o.device.world = o.world_path.empty() ? config::paper_tray() : config::load_world(o.world_path);
     config::check_start_clearance(o.device.world, config::RobotParams{}.radius_m(), o.world_path);

@@ -70,6 +70,15 @@ TEST(CoverdTools, DriveRejectsBadOptionsAndBadWorlds) {
   EXPECT_EQ(testing::run({kCoverd, "drive", "--speed", "500"}).code, 2);
   EXPECT_EQ(testing::run({kCoverd, "drive", "--clock", "warp"}).code, 2);
   EXPECT_EQ(testing::run({kCoverd, "drive", "--side-m", "abc"}).code, 2);
+  // A speed the serial line cannot take is bad usage, named before any link is tried.
+  for (const char* tool : {"drive", "bench"}) {
+    std::vector<std::string> argv{kCoverd, tool};
+    if (std::string(tool) == "bench") argv.push_back("link");
+    argv.insert(argv.end(), {"--baud", "1234"});
+    const auto baud = testing::run(argv);
+    EXPECT_EQ(baud.code, 2) << tool;
+    EXPECT_NE(baud.err.find("--baud must be"), std::string::npos) << baud.err;
+  }
   auto missing = testing::run({kCoverd, "drive", "--world", "/nonexistent/w.json"});
   EXPECT_EQ(missing.code, 2);
   EXPECT_NE(missing.err.find("/nonexistent/w.json"), std::string::npos) << missing.err;
