@@ -202,6 +202,7 @@ asio::awaitable<void> RunLoop::idle() {
 asio::awaitable<void> RunLoop::start_run() {
   std::error_code ec = co_await driver_.set_speed(0, 0);
   const char* failed = "cannot stop the robot before the run";
+  wheels_may_turn_ = static_cast<bool>(ec);
   if (!ec) {
     ec = co_await driver_.set_counters(0, 0);
     failed = "cannot reset the robot's counters";
@@ -278,10 +279,14 @@ asio::awaitable<void> RunLoop::cycle() {
     co_await end_run(RunEndKind::finished, "the planner has covered all the floor it found");
     co_return;
   }
+  // From the moment a speed is sent, the wheels may turn, whatever the reply (or its absence).
+  const bool moving = sample.speeds.left != 0 || sample.speeds.right != 0;
+  if (moving) wheels_may_turn_ = true;
   if (const auto ec = co_await driver_.set_speed(sample.speeds.left, sample.speeds.right)) {
     co_await cycle_failed("setting the wheel speeds", ec);
     co_return;
   }
+  if (!moving) wheels_may_turn_ = false;
   failed_cycles_ = 0;
   last_good_cycle_ = Clock::now();
   sample.duration_s = std::chrono::duration<double>(Clock::now() - began).count();
@@ -290,10 +295,15 @@ asio::awaitable<void> RunLoop::cycle() {
 
 asio::awaitable<void> RunLoop::cycle_failed(const char* what, std::error_code ec) {
   // Unsure now what the robot heard: stop it first (a stop is written even when no answer comes)
-  // rather than let it drive on at the last speed while the link is judged. The stop may itself
-  // take the link down, which is then handled below.
-  if (driver_.state() == khepera::LinkState::up && ++failed_cycles_ == 1 && !stop_request_)
-    co_await driver_.set_speed(0, 0);
+  // rather than let it drive on at the last speed while the link is judged: after the first
+  // failed cycle, and after any later one that sent a speed (it may have been heard while its
+  // reply was lost) or whose stop before went unanswered. The stop may itself take the link
+  // down, which is then handled below.
+  const bool first = ++failed_cycles_ == 1;
+  if (driver_.state() == khepera::LinkState::up && (first || wheels_may_turn_) && !stop_request_) {
+    wheels_may_turn_ = true;  // until the stop is answered
+    if (!co_await driver_.set_speed(0, 0)) wheels_may_turn_ = false;
+  }
   if (driver_.state() == khepera::LinkState::down) {
     if (options_.on_link_loss == LinkLossPolicy::fail) {
       co_await end_run(RunEndKind::failed, "serial link down: " + driver_.last_error() +
@@ -338,6 +348,7 @@ void RunLoop::resume() {
   const auto gap = Clock::now() - paused_at_;
   paused_ = false;
   paused_total_ += gap;
+  wheels_may_turn_ = false;  // the reconnect's first command was D,0,0
   // Run time stands still while paused: the planner sees no gap in its clock.
   t0_ += gap;
   next_tick_ = Clock::now();
@@ -347,7 +358,10 @@ void RunLoop::resume() {
 asio::awaitable<bool> RunLoop::stop_robot() {
   for (int attempt = 0; attempt < 2; ++attempt) {
     if (driver_.state() != khepera::LinkState::up) co_return false;
-    if (!co_await driver_.set_speed(0, 0)) co_return true;
+    if (!co_await driver_.set_speed(0, 0)) {
+      wheels_may_turn_ = false;
+      co_return true;
+    }
   }
   co_return false;
 }

@@ -153,6 +153,9 @@ class RunLoop {
   std::uint64_t progress_ = 0;
   std::uint64_t cycles_ = 0;
   int failed_cycles_ = 0;
+  // A speed other than 0 was sent (or a stop went unanswered) since the last answered stop: a
+  // failed cycle must stop the robot again.
+  bool wheels_may_turn_ = false;
   bool paused_ = false;
   int pauses_ = 0;
   std::chrono::steady_clock::time_point paused_at_{};

@@ -219,7 +219,7 @@ class ScriptedRunLoop : public ::testing::Test {
       return "";
     switch (command[0]) {
       case 'D':
-        return mute_d_ ? "" : "d\r\n";
+        return mute_d_ || (mute_motion_ && command != "D,0,0") ? "" : "d\r\n";
       case 'G':
         return "g\r\n";
       case 'H':
@@ -235,6 +235,7 @@ class ScriptedRunLoop : public ::testing::Test {
   boost::asio::io_context io_;
   bool mute_n_ = false;
   bool mute_d_ = false;
+  bool mute_motion_ = false;  // D commands other than D,0,0 go unanswered
   bool marginal_ = false;
   int opens_seen_ = 0, d_since_open_ = 0, h_since_open_ = 0;
   testing::ScriptedRobot robot_{io_, [this](const std::string& c) { return answer(c); }};
@@ -278,6 +279,51 @@ TEST_F(ScriptedRunLoop, AFailedCycleStopsTheRobotAtOnce) {
   ASSERT_NE(next_d, sent.end());
   EXPECT_EQ(*next_d, "D,0,0");
   EXPECT_LT(next_d - sent.begin(), next_h - sent.begin()) << "the stop comes before the next cycle";
+  loop_->request_stop(RunEndKind::stopped, "test");
+  run_for([this] { return end_.has_value(); }, 10);
+}
+
+// A driver that never gives the link up: failed cycles follow one another with the link up.
+class ScriptedRunLoopNeverDown : public ScriptedRunLoop {
+ protected:
+  khepera::DriverOptions driver_options() const override {
+    auto o = testing::fast_driver_options();
+    o.down_after_failures = 1000;
+    return o;
+  }
+};
+
+// Not only the first failed cycle in a row stops the robot: a later one whose speed went out
+// unanswered (heard, perhaps, with its reply lost) is followed by a stop too, before the next
+// cycle. Only the first was, and the robot drove on at that speed for up to four cycles more.
+TEST_F(ScriptedRunLoopNeverDown, EveryFailedCycleThatSentASpeedIsFollowedByAStop) {
+  ASSERT_TRUE(loop_->begin_run());
+  ASSERT_TRUE(run_for([this] { return cycles_ >= 20; }, 10));
+  const std::size_t from = robot_.received.size();
+  mute_n_ = true;  // one failed cycle: its stop is answered
+  ASSERT_TRUE(run_for(
+      [&] {
+        return std::find(robot_.received.begin() + static_cast<long>(from), robot_.received.end(),
+                         "D,0,0") != robot_.received.end();
+      },
+      10));
+  mute_n_ = false;
+  mute_motion_ = true;  // the next cycle's speed goes unanswered
+  const std::size_t second = robot_.received.size();
+  ASSERT_TRUE(run_for([&] { return robot_.received.size() > second + 20 || end_; }, 10));
+  const std::vector<std::string> sent(robot_.received.begin() + static_cast<long>(second),
+                                      robot_.received.end());
+  std::string all;
+  for (const auto& c : sent) all += c + " ";
+  SCOPED_TRACE(all);
+  const auto moving = std::find_if(sent.begin(), sent.end(), [](const std::string& c) {
+    return c.starts_with("D") && c != "D,0,0";
+  });
+  ASSERT_NE(moving, sent.end());
+  const auto stop = std::find(moving, sent.end(), "D,0,0");
+  const auto next_h = std::find(moving, sent.end(), "H");
+  ASSERT_NE(stop, sent.end()) << "no stop after the unanswered speed";
+  EXPECT_LT(stop - sent.begin(), next_h - sent.begin()) << "the stop comes before the next cycle";
   loop_->request_stop(RunEndKind::stopped, "test");
   run_for([this] { return end_.has_value(); }, 10);
 }
