@@ -14,6 +14,15 @@
 #include <boost/asio/use_awaitable.hpp>
 // clang-format on
 
+#include <exception>
+
 namespace coverd {
 namespace asio = boost::asio;
+
+// co_spawn's completion for a coroutine that must not fail unseen (a server's accept loop, the
+// run loop): its exception is thrown on out of io_context::run(), where the daemon logs it and
+// shuts down. asio::detached would drop it, and the coroutine's work with it, in silence.
+inline constexpr auto rethrow_failure = [](std::exception_ptr e) {
+  if (e) std::rethrow_exception(e);
+};
 }  // namespace coverd

@@ -347,7 +347,7 @@ void ControlServer::adopt(int fd) {
 }
 
 void ControlServer::start() {
-  asio::co_spawn(ex_, accept_loop(), asio::detached);
+  asio::co_spawn(ex_, accept_loop(), rethrow_failure);
 }
 
 void ControlServer::stop() {

@@ -183,10 +183,27 @@ int serve(Loaded loaded) {
     spdlog::error("{}", e.what());
     return cli::kRuntimeFailure;
   }
-  io.run();
+  // An exception out of a handler would end the process with the robot driving and no summary
+  // (std::terminate): it is logged and the daemon shuts down as on SIGTERM, the run ended and
+  // the robot stopped on the way (settle_after_stop's blind stop if the link cannot answer).
+  int code = cli::kOk;
+  for (int faults = 0;;) {
+    try {
+      io.run();
+      break;
+    } catch (const std::exception& e) {
+      spdlog::critical("internal error: {}; shutting down", e.what());
+      code = cli::kRuntimeFailure;
+      if (++faults >= 3) break;
+      service.shutdown([&io, &signals] {
+        signals.cancel();
+        io.stop();
+      });
+    }
+  }
   service.settle_after_stop();
   spdlog::info("stopped");
-  return cli::kOk;
+  return code;
 }
 
 }  // namespace

@@ -542,7 +542,7 @@ std::string HttpServer::url() const {
 }
 
 void HttpServer::start() {
-  asio::co_spawn(ex_, accept_loop(), asio::detached);
+  asio::co_spawn(ex_, accept_loop(), rethrow_failure);
 }
 
 void HttpServer::stop() {

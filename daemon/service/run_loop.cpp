@@ -45,7 +45,7 @@ RunLoop::RunLoop(asio::any_io_executor ex, khepera::Driver& driver, RunLoopOptio
 RunLoop::~RunLoop() = default;
 
 void RunLoop::start() {
-  asio::co_spawn(ex_, loop(), asio::detached);
+  asio::co_spawn(ex_, loop(), rethrow_failure);
 }
 
 bool RunLoop::begin_run() {
