@@ -83,8 +83,19 @@ void Driver::link_failed(std::error_code ec, const std::string& why) {
   if (state_ == LinkState::up) {
     state_ = LinkState::down;
     ++stats_.link_downs;
+    reported_error_ = last_error_;
     if (on_state_) on_state_(LinkState::down, last_error_);
+  } else {
+    report_still_down();
   }
+}
+
+void Driver::report_still_down() {
+  // A link that has not come up (yet, or again) is reported too, once for each new reason: a
+  // missing device, a port in use, a silent robot would otherwise show only as "connecting".
+  if (last_error_ == reported_error_) return;
+  reported_error_ = last_error_;
+  if (on_state_) on_state_(LinkState::down, last_error_);
 }
 
 asio::awaitable<std::error_code> Driver::connect() {
@@ -114,6 +125,7 @@ asio::awaitable<std::error_code> Driver::open_link() {
         backoff_.count() == 0 ? options_.backoff_min : std::min(backoff_ * 2, options_.backoff_max);
     next_connect_ = Clock::now() + backoff_;
     last_error_ = detail;
+    report_still_down();
     co_return ec;
   }
   framer_.clear();
@@ -135,6 +147,7 @@ asio::awaitable<std::error_code> Driver::open_link() {
     co_return stop_ec;
   }
   state_ = LinkState::up;
+  reported_error_.clear();
   wheels_may_turn_ = false;
   backoff_ = std::chrono::milliseconds(0);
   consecutive_failures_ = 0;

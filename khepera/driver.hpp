@@ -78,6 +78,8 @@ class Driver {
   Driver(const Driver&) = delete;
   Driver& operator=(const Driver&) = delete;
 
+  // Called when the link comes up, when it goes down, and while it is down (or has never been
+  // up) each time a connect fails for another reason than the last one reported.
   void on_state(StateHandler handler) { on_state_ = std::move(handler); }
   // Called (from read_encoders) when the robot was found to have reset: its counters restarted
   // and the reading that shows it is a discontinuity, not a step.
@@ -155,6 +157,8 @@ class Driver {
   ResetHandler on_reset_;
   DriverStats stats_;
   std::string last_error_;
+  std::string reported_error_;  // the last reason given to on_state_ for the link being down
+  void report_still_down();
   bool busy_ = false;
   int consecutive_failures_ = 0;
   std::chrono::milliseconds backoff_{0};

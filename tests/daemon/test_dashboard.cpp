@@ -202,7 +202,13 @@ TEST(Dashboard, InChromiumFillsInControlsRunsAndReconnects) {
   ASSERT_TRUE(browser.wait_for("!document.getElementById('start').hidden", 10s));
   browser.eval("document.getElementById('start').click()");
   ASSERT_TRUE(browser.wait_for("document.body.dataset.runState === 'running'", 10s));
-  EXPECT_GT(daemon_c(daemon->socket), -1.0);
+  // C once the run's map has its first frame (null before).
+  double first_c = -1.0;
+  for (int i = 0; i < 200 && first_c < 0.0; ++i) {
+    first_c = daemon_c(daemon->socket);
+    if (first_c < 0.0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_GT(first_c, -1.0);
   // The camera's map exists once a run has begun.
   ASSERT_TRUE(browser.wait_for("window.coverd.maps >= 1", 10s));
   const double c_before = browser.eval_number("window.coverd.lastC");

@@ -142,6 +142,22 @@ TEST_F(DriverFixture, HangUpIsDetectedAndReconnectStartsWithAStop) {
   EXPECT_EQ(robot.opens, 2);
 }
 
+// A link that never came up is reported down with its reason, once per reason, not only a
+// link that was up and went: a missing device or a port in use showed only as "connecting".
+TEST_F(DriverFixture, ALinkThatNeverComesUpIsReportedOncePerReason) {
+  std::vector<std::pair<LinkState, std::string>> states;
+  driver.on_state([&](LinkState s, const std::string& m) { states.emplace_back(s, m); });
+  robot.refuse_open = true;
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(static_cast<bool>(connect()));
+  ASSERT_EQ(states.size(), 1u);
+  EXPECT_EQ(states[0].first, LinkState::down);
+  EXPECT_EQ(states[0].second, "scripted robot: refused");
+  robot.refuse_open = false;
+  ASSERT_FALSE(connect());
+  ASSERT_EQ(states.size(), 2u);
+  EXPECT_EQ(states[1].first, LinkState::up);
+}
+
 TEST_F(DriverFixture, ReconnectBacksOffWhileTheDeviceIsAbsent) {
   ASSERT_FALSE(connect());
   robot.hang_up();
