@@ -228,9 +228,15 @@ TEST(LinkEmulator, DisconnectIsReportedRecoveredAndFollowedByAStop) {
   testing::run(rig.io, drive(), 120s);
   ASSERT_FALSE(errors.empty()) << "the disconnect reached the caller";
   EXPECT_EQ(errors.front(), khepera::LinkError::down);
-  ASSERT_GE(rig.states.size(), 3u);  // up (the first connect), down, up
+  // Up (the first connect), down, then down again for each failed reconnect whose reason is
+  // new, and up.
+  ASSERT_GE(rig.states.size(), 3u);
+  EXPECT_EQ(rig.states[0], khepera::LinkState::up);
   EXPECT_EQ(rig.states[1], khepera::LinkState::down);
-  EXPECT_EQ(rig.states[2], khepera::LinkState::up);
+  const auto up_again = std::find(rig.states.begin() + 2, rig.states.end(), khepera::LinkState::up);
+  ASSERT_NE(up_again, rig.states.end());
+  EXPECT_TRUE(std::all_of(rig.states.begin() + 1, up_again,
+                          [](khepera::LinkState s) { return s == khepera::LinkState::down; }));
   EXPECT_EQ(rig.driver->state(), khepera::LinkState::up);
   EXPECT_GE(rig.emulator.truth().time_s, 4.0);
 
