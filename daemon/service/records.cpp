@@ -124,8 +124,8 @@ std::error_code RunRecords::lock(std::string& detail) {
   return {};
 }
 
-std::vector<std::string> RunRecords::mark_interrupted() {
-  std::vector<std::string> marked;
+std::vector<RunRecords::Marked> RunRecords::mark_interrupted() {
+  std::vector<Marked> marked;
   std::error_code ec;
   if (!fs::is_directory(dir_, ec)) return marked;
   for (const auto& entry : fs::directory_iterator(dir_, ec)) {
@@ -136,10 +136,27 @@ std::vector<std::string> RunRecords::mark_interrupted() {
     std::error_code ignored;
     for (const char* tmp : {"summary.json.tmp", "map.png.tmp"})
       fs::remove(entry.path() / tmp, ignored);
+    std::error_code exists_ec;
+    const bool had_summary = fs::exists(summary_path, exists_ec);
     auto summary = read_json(summary_path);
     if (summary && summary->is_object() && summary->value("state", "") != "running") continue;
-    json s = summary && summary->is_object() ? *summary : json::object();
     const std::string id = entry.path().filename().string();
+    Marked found{id, {}, {}};
+    if (had_summary && !(summary && summary->is_object())) {
+      // Not JSON (a disk error, a hand edit): whatever it says is kept, not written over.
+      const fs::path kept = entry.path() / "summary.json.unreadable";
+      std::error_code rename_ec;
+      fs::rename(summary_path, kept, rename_ec);
+      found.note = rename_ec
+                       ? "its summary.json cannot be read, nor kept aside: " + rename_ec.message()
+                       : "its summary.json could not be read; it is kept as " + kept.string();
+      if (rename_ec) {
+        found.problem = found.note;
+        marked.push_back(std::move(found));
+        continue;
+      }
+    }
+    json s = summary && summary->is_object() ? *summary : json::object();
     s["run"] = s.value("run", id);
     s["state"] = "interrupted";
     s["reason"] = "the daemon ended during the run; found unfinished at the next start";
@@ -154,10 +171,13 @@ std::vector<std::string> RunRecords::mark_interrupted() {
       }
     } catch (const json::exception&) {
     }
-    if (!files::write_file_atomically(summary_path, rpc::dump(s) + "\n", kRecordFileMode))
-      marked.push_back(id);
+    if (const auto write_ec =
+            files::write_file_atomically(summary_path, rpc::dump(s) + "\n", kRecordFileMode))
+      found.problem = "cannot write " + summary_path.string() + ": " + write_ec.message();
+    marked.push_back(std::move(found));
   }
-  std::sort(marked.begin(), marked.end());
+  std::sort(marked.begin(), marked.end(),
+            [](const Marked& a, const Marked& b) { return a.id < b.id; });
   return marked;
 }
 

@@ -73,10 +73,17 @@ class RunRecords {
   // locked (then no record can be written there either: each start will say why).
   std::error_code lock(std::string& detail);
 
-  // Marks every record left "running" (or with no summary) as "interrupted"; drops a partial
-  // last line from its JSON Lines files and a summary.json.tmp or map.png.tmp. Returns the run
-  // ids it marked.
-  std::vector<std::string> mark_interrupted();
+  // Marks every record left "running" (or with no summary, or one that cannot be read, which
+  // is kept as summary.json.unreadable) as "interrupted"; drops a partial last line from its
+  // JSON Lines files and a summary.json.tmp or map.png.tmp. Returns the records it found so,
+  // by id, with what went wrong in marking each ("" when nothing did) and a note (the kept
+  // unreadable summary).
+  struct Marked {
+    std::string id;
+    std::string problem;
+    std::string note;
+  };
+  std::vector<Marked> mark_interrupted();
 
   // A fresh id ("20261215T125401Z", with "-2", "-3"... when taken), its folder, the open files
   // and a first summary saying "running". `with_trace` opens trace.jsonl too. On failure no

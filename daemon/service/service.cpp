@@ -57,8 +57,14 @@ void Service::start() {
     if (ec == std::errc::resource_unavailable_try_again) throw std::runtime_error(why);
     spdlog::warn("{}", why);
   }
-  for (const auto& id : records_.mark_interrupted())
-    spdlog::warn("run {} was cut short by the daemon's end; its record is marked interrupted", id);
+  for (const auto& m : records_.mark_interrupted()) {
+    if (!m.problem.empty())
+      spdlog::error("run {} was found unfinished, and its record cannot be marked interrupted: {}",
+                    m.id, m.problem);
+    else
+      spdlog::warn("run {} was cut short by the daemon's end; its record is marked interrupted{}",
+                   m.id, m.note.empty() ? "" : " (" + m.note + ")");
+  }
 
   DeviceOptions device;
   device.device = c.serial.device;

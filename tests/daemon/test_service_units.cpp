@@ -153,6 +153,12 @@ std::vector<json> summaries(const RunRecords& records) {
   return runs;
 }
 
+std::vector<std::string> ids(const std::vector<RunRecords::Marked>& marked) {
+  std::vector<std::string> out;
+  for (const auto& m : marked) out.push_back(m.id);
+  return out;
+}
+
 TEST(Records, CreateAppendAndMarkInterrupted) {
   TempDir dir;
   RunRecords records(dir.path / "runs");
@@ -175,7 +181,8 @@ TEST(Records, CreateAppendAndMarkInterrupted) {
   ASSERT_FALSE(records.write_summary(id2, {{"run", id2}, {"state", "finished"}}));
 
   const auto marked = records.mark_interrupted();
-  ASSERT_EQ(marked, std::vector<std::string>{id});
+  ASSERT_EQ(ids(marked), std::vector<std::string>{id});
+  EXPECT_EQ(marked[0].problem, "");
   const auto runs = summaries(records);
   ASSERT_EQ(runs.size(), 2u);
   EXPECT_EQ(runs[0]["run"], id);
@@ -190,6 +197,41 @@ TEST(Records, CreateAppendAndMarkInterrupted) {
   for (std::string line; std::getline(in, line); ++lines) EXPECT_TRUE(json::accept(line)) << line;
   EXPECT_EQ(lines, 2);
   EXPECT_TRUE(records.mark_interrupted().empty());  // marked once
+}
+
+// A summary that cannot be read (a disk error, a hand edit) is not written over: it is kept
+// beside the record, which is marked interrupted and says so.
+TEST(Records, AnUnreadableSummaryIsKeptAsideNotWrittenOver) {
+  TempDir dir;
+  RunRecords records(dir.path / "runs");
+  std::string id, detail;
+  RunFiles files;
+  ASSERT_FALSE(records.create("", {}, false, id, files, detail)) << detail;
+  ASSERT_FALSE(records.write_summary(id, {{"run", id}, {"state", "finished"}, {"C", 97.5}}));
+  std::ofstream(files.dir / "summary.json", std::ios::app) << "garbage";
+  const auto marked = records.mark_interrupted();
+  ASSERT_EQ(ids(marked), std::vector<std::string>{id});
+  EXPECT_EQ(marked[0].problem, "");
+  EXPECT_NE(marked[0].note.find("summary.json.unreadable"), std::string::npos) << marked[0].note;
+  std::ifstream kept(files.dir / "summary.json.unreadable");
+  std::string text((std::istreambuf_iterator<char>(kept)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("97.5"), std::string::npos) << text;
+  EXPECT_EQ(summaries(records).at(0)["state"], "interrupted");
+  EXPECT_TRUE(records.mark_interrupted().empty());  // marked once
+}
+
+// A record found unfinished whose summary cannot be written says so (it was dropped in silence).
+TEST(Records, AMarkThatCannotBeWrittenIsAProblemNamed) {
+  TempDir dir;
+  RunRecords records(dir.path / "runs");
+  std::string id, detail;
+  RunFiles files;
+  ASSERT_FALSE(records.create("", {}, false, id, files, detail)) << detail;
+  // The summary's temporary cannot be made, not even by root: a folder is in its place.
+  fs::create_directories(files.dir / "summary.json.tmp" / "x");
+  const auto marked = records.mark_interrupted();
+  ASSERT_EQ(ids(marked), std::vector<std::string>{id});
+  EXPECT_NE(marked[0].problem.find("summary.json"), std::string::npos) << marked[0].problem;
 }
 
 TEST(Records, AFolderThatCannotBeMadeIsAnErrorValue) {
@@ -246,7 +288,7 @@ TEST(Records, StaleTemporariesGoWhenTheRecordIsMarked) {
   // A kill between writing a summary's temporary and its rename.
   std::ofstream(files.dir / "summary.json.tmp") << R"({"state":"fini)";
   std::ofstream(files.dir / "map.png.tmp") << "\x89PNG";  // and of the map's
-  EXPECT_EQ(records.mark_interrupted(), std::vector<std::string>{id});
+  EXPECT_EQ(ids(records.mark_interrupted()), std::vector<std::string>{id});
   EXPECT_FALSE(fs::exists(files.dir / "summary.json.tmp"));
   EXPECT_FALSE(fs::exists(files.dir / "map.png.tmp"));
   EXPECT_EQ(summaries(records).at(0)["state"], "interrupted");
