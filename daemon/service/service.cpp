@@ -455,10 +455,13 @@ void Service::complete_run_end(const std::string& id, const std::optional<std::s
   }
   // On failure summary.json still says "running" (no temporary is left): the next start marks
   // the record interrupted, never complete.
-  if (auto ec = records_.write_summary(id, e.summary))
+  if (auto ec = records_.write_summary(id, e.summary)) {
     records_error(id, (e.dir / "summary.json").string(),
                   "cannot write the run's summary: " + ec.message() +
                       "; the record stays unfinished and is marked interrupted at the next start");
+    // Its end (the reason, D_a, C, the link's figures) is nowhere else: the journal keeps it.
+    spdlog::error("run {}: the summary that could not be written: {}", id, rpc::dump(e.summary));
+  }
   const std::string& state = e.result["state"].get_ref<const std::string&>();
   const std::string& reason = e.result["reason"].get_ref<const std::string&>();
   publish(Topic::run, "run", {{"run", id}, {"state", state}, {"reason", reason}});
