@@ -321,6 +321,12 @@ std::string CameraFeed::begin_map() {
   if (reference.empty()) {
     const std::string why = take_reference(reference);
     if (!why.empty()) return "no frame to take as the reference: " + why;
+    // The paper's reference has no robot in view; this one has it where it stands now, and
+    // a red robot would count as an obstacle.
+    spdlog::warn(
+        "the run's reference is a frame taken at its start, with the robot in view (no "
+        "camera.reference, none captured): capture one with the tray empty (the control "
+        "socket's reference method) or set camera.reference");
   }
   unmappable_.clear();  // a new map, perhaps with another reference: its frames may fit
   try {

@@ -188,7 +188,10 @@ TEST(CameraFaults, ARunWhoseMapCannotBeginHasNoCNotTheLastRuns) {
   EXPECT_TRUE(summary["C"].is_null()) << summary.dump();
   EXPECT_TRUE(summary["A_r"].is_null()) << summary.dump();
   EXPECT_FALSE(fs::exists(dir / ("runs/" + second + "/map.png"))) << "the first run's map";
-  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+  std::string log;
+  EXPECT_EQ(daemon.stop(SIGTERM, &log), 0);
+  // No camera.reference and none captured: the first run's reference had the robot in view.
+  EXPECT_NE(log.find("reference is a frame taken at its start"), std::string::npos) << log;
 }
 
 // A camera that delivers no frame all run long measured nothing: the run's C, A_r and E are
