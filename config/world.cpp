@@ -247,7 +247,10 @@ void check_start_clearance(const World& world, double radius_m, const std::strin
 }
 
 World load_world(const std::filesystem::path& path) {
-  return parse_world(detail::read_json_file(path), path.string());
+  World world = parse_world(detail::read_json_file(path), path.string());
+  // A world without "name" goes by its file's (logs, status and summaries name it).
+  if (world.name.empty()) world.name = path.stem().string();
+  return world;
 }
 
 bool contains(const Polygon& polygon, const Eigen::Vector2d& p) {

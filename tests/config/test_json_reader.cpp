@@ -95,6 +95,13 @@ TEST_F(Files, DirectoryIsUnreadable) {
       << e.what();
 }
 
+// A world file without "name" goes by its file's name, not by "" (a blank in the log).
+TEST_F(Files, AWorldWithoutANameGoesByItsFilesName) {
+  const fs::path path = write_file("lab-tray.json", R"({"arena": {"width_m": 0.75,
+    "height_m": 0.75}, "start": {"x_m": 0.035, "y_m": 0.035, "theta_deg": 0}})");
+  EXPECT_EQ(load_world(path).name, "lab-tray");
+}
+
 TEST_F(Files, BadJsonReportsLineAndColumn) {
   const fs::path path = write_file("bad.json", "{\n  \"name\": \"x\",\n  \"arena\": nope\n}\n");
   const InputError e = error_of([&] { load_world(path); });
