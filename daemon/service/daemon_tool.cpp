@@ -82,7 +82,21 @@ Loaded load(const std::string& path) {
 std::vector<std::string> config_warnings(const Loaded& loaded) {
   const auto& c = loaded.config;
   std::vector<std::string> out;
+  // A camera that is not there yet (unplugged, a video still to be written) is no error: the
+  // daemon reports it down and retries it. But a typing slip reads the same: say so.
+  for (const char* prefix : {"file:", "v4l2:"}) {
+    const std::string& source = c.camera.source;
+    if (source.rfind(prefix, 0) != 0) continue;
+    const std::string path = source.substr(std::string(prefix).size());
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec))
+      out.push_back("camera.source: there is no " + path +
+                    " now; the camera is reported down and tried again every camera.retry_ms");
+  }
   if (c.serial.device == "emulator") return out;
+  if (std::error_code ec; !std::filesystem::exists(c.serial.device, ec))
+    out.push_back("serial.device: there is no " + c.serial.device +
+                  " now; the link is reported down and tried again, backing off");
   if (!khepera::is_pty(c.serial.device) &&
       (c.emulator.clock == config::EmulatorClock::lockstep || c.emulator.speedup != 1.0))
     out.push_back("emulator.clock and emulator.speedup pace the run loop for an emulator, and " +

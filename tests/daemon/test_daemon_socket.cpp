@@ -243,6 +243,17 @@ TEST(DaemonCli, CheckConfigExitsZeroOrTwo) {
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("warning: emulator.clock and emulator.speedup"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("C is not measured"), std::string::npos) << r.err;
+  // A robot or a camera that is not there (yet, or a typing slip): valid, and said.
+  DaemonSetup absent;
+  absent.device = dir / "ttyUSB9";
+  absent.camera = "file:" + (dir / "run.avi");
+  absent.extra = {{"camera", {{"corners", {{0, 0}, {639, 0}, {639, 479}, {0, 479}}}}}};
+  r = run({kCoverd, "daemon", "--check-config", write_config(dir, absent)});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("serial.device: there is no " + (dir / "ttyUSB9")), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("camera.source: there is no " + (dir / "run.avi")), std::string::npos)
+      << r.err;
   r = run({kCoverd, "daemon"});
   EXPECT_EQ(r.code, 2);
 }
