@@ -1,12 +1,22 @@
+#include <fcntl.h>
+#include <linux/videodev2.h>
+#include <sys/ioctl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <condition_variable>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <mutex>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <thread>
 
 #include "camera/frame_source.hpp"
+#include "config/files.hpp"
 
 namespace coverd::camera {
 
@@ -14,6 +24,42 @@ namespace {
 
 int fourcc(const std::string& code) {
   return cv::VideoWriter::fourcc(code[0], code[1], code[2], code[3]);
+}
+
+// Why a device OpenCV would not open as a camera is not one, in the words an operator acts on:
+// not there (unplugged), not a device, no permission (the video group), in use (by whom), or
+// a device that is no V4L2 capture device.
+std::string why_not_a_camera(const std::string& device) {
+  struct stat st {};
+  if (::stat(device.c_str(), &st) != 0)
+    return "there is no " + device +
+           (errno == ENOENT ? " (unplugged?)" : ": " + std::string(std::strerror(errno)));
+  if (!S_ISCHR(st.st_mode)) return device + " is not a device";
+  const int fd = ::open(device.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    if (err == EACCES || err == EPERM)
+      return "permission denied on " + device + " (the daemon's user must be in its group, video)";
+    if (err == EBUSY) {
+      const std::string holders = files::describe_openers(device);
+      return device + " is busy" + (holders.empty() ? std::string() : ": in use by " + holders);
+    }
+    return "cannot open " + device + ": " + std::strerror(err);
+  }
+  v4l2_capability cap{};
+  const bool v4l2 = ::ioctl(fd, VIDIOC_QUERYCAP, &cap) == 0;
+  ::close(fd);
+  if (!v4l2) return device + " is no V4L2 device";
+  const std::uint32_t caps =
+      (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+  if ((caps & V4L2_CAP_VIDEO_CAPTURE) == 0)
+    return device +
+           " is a V4L2 device that captures no video (a camera's metadata node? try "
+           "the one beside it)";
+  // A camera streams to one program at a time.
+  const std::string holders = files::describe_openers(device);
+  return device + " would not stream" +
+         (holders.empty() ? std::string() : ": it is also open in " + holders);
 }
 
 std::string fourcc_text(int code) {
@@ -85,7 +131,7 @@ struct V4l2Source::Impl {
     const auto& s = settings;
     try {
       if (!capture.open(s.device, cv::CAP_V4L2))
-        return "cannot open " + s.device + " as a V4L2 camera (missing, not a camera, or busy)";
+        return "cannot open " + s.device + " as a V4L2 camera: " + why_not_a_camera(s.device);
       capture.set(cv::CAP_PROP_FOURCC, fourcc(s.pixel_format));
       capture.set(cv::CAP_PROP_FRAME_WIDTH, s.width);
       capture.set(cv::CAP_PROP_FRAME_HEIGHT, s.height);

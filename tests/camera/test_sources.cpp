@@ -41,7 +41,8 @@ TEST(V4l2Source, AMissingDeviceIsReportedQuicklyAndRetried) {
   const auto t0 = Clock::now();
   const ReadResult r = source.read(frame);
   EXPECT_EQ(r.status, ReadStatus::unavailable);
-  EXPECT_NE(r.message.find("/dev/video-coverd-none"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("there is no /dev/video-coverd-none (unplugged?)"), std::string::npos)
+      << r.message;
   EXPECT_LT(Clock::now() - t0, std::chrono::milliseconds(2500));  // not the whole timeout
   // Still missing on the next attempts: reported again, never a frame.
   for (int i = 0; i < 3; ++i) EXPECT_EQ(source.read(frame).status, ReadStatus::unavailable);
@@ -56,7 +57,18 @@ TEST(V4l2Source, AFileThatIsNoCameraIsReported) {
   cv::Mat frame;
   const ReadResult r = source.read(frame);
   EXPECT_EQ(r.status, ReadStatus::unavailable);
-  EXPECT_NE(r.message.find("/dev/null"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("/dev/null is no V4L2 device"), std::string::npos) << r.message;
+}
+
+TEST(V4l2Source, APathThatIsNoDeviceIsNamedAsSuch) {
+  V4l2Settings s;
+  s.device = COVERD_SOURCE_DIR "/README.md";
+  s.read_timeout_ms = 3000;
+  V4l2Source source(s);
+  cv::Mat frame;
+  const ReadResult r = source.read(frame);
+  EXPECT_EQ(r.status, ReadStatus::unavailable);
+  EXPECT_NE(r.message.find("README.md is not a device"), std::string::npos) << r.message;
 }
 
 TEST(OpenSource, FromTheConfiguration) {
