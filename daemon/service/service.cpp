@@ -412,6 +412,12 @@ void Service::on_run_end(const RunEnd& end) {
   summary["robot_stopped"] = end.robot_stopped;
   summary["serial"] = options_.config.serial.device;
   summary["camera"] = options_.config.camera.source;
+  // Run time without camera frames: C undercounts what the robot covered meanwhile (and C_stale
+  // says only whether the camera was down at the end).
+  if (feed_->configured())
+    summary["camera_down_s"] =
+        run.camera_down_s +
+        (run.camera_down_since_s ? std::max(0.0, end.t_s - *run.camera_down_since_s) : 0.0);
   summary["link"] = link_stats_json(driver_->stats());
   summary["pauses"] = end.pauses;
   summary["paused_s"] = end.paused_s;
@@ -515,6 +521,14 @@ void Service::on_run_resumed(double paused_s) {
 }
 
 void Service::on_camera(bool up, const std::string& message) {
+  if (run_) {
+    const double t = run_->last ? run_->last->t_s : 0.0;
+    if (!up && !run_->camera_down_since_s) run_->camera_down_since_s = t;
+    if (up && run_->camera_down_since_s) {
+      run_->camera_down_s += t - *run_->camera_down_since_s;
+      run_->camera_down_since_s.reset();
+    }
+  }
   camera_up_ = up;
   camera_message_ = message;
   if (up)

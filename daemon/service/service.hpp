@@ -99,6 +99,10 @@ class Service final : public RequestHandler {
     std::vector<Responder> stop_waiters;
     // One {file, path, message, t_s} per record file that failed; it is written no further.
     nlohmann::json records_errors = nlohmann::json::array();
+    // Run time the camera was down (frames missed, so C undercounts): the stretches ended, and
+    // when the open one began.
+    double camera_down_s = 0.0;
+    std::optional<double> camera_down_since_s;
   };
 
   // A run that has ended and waits for its map.png, which the camera thread writes, before

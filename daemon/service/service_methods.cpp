@@ -193,6 +193,7 @@ std::optional<rpc::Error> Service::start_run(const std::string& name, std::strin
   run_ = std::move(run);
   id = run_->id;
   areas_.reset();  // the last run's; this run's come with its map
+  if (feed_->configured() && !camera_up_) run_->camera_down_since_s = 0.0;
   // Replay mode: every run starts where the world file puts the robot, as a hand puts the real
   // one back; left where the last run ended, the emulated robot would start there while the
   // odometry starts at the world's start pose.

@@ -127,6 +127,11 @@ TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWit
   EXPECT_EQ(summary["state"], "finished");
   EXPECT_TRUE(summary["C"].is_number());
   EXPECT_GT(summary["D_a"].get<double>(), d_a_down + 0.01) << "the run went on from odometry";
+  // The summary says how long, in run time, the camera was out (its copy of the video ends
+  // too, so it may be out at the end again).
+  ASSERT_TRUE(summary["camera_down_s"].is_number()) << summary.dump();
+  EXPECT_GE(summary["camera_down_s"].get<double>(), t_last - t_first) << summary.dump();
+  EXPECT_LT(summary["camera_down_s"].get<double>(), summary["t_s"].get<double>());
   std::printf(
       "camera: video ended (down) at %.2f s, C frozen at %.2f%% over %d stale metrics, file back "
       "at %.2f s, camera up %.0f ms later, final C %.2f%%\n",
@@ -235,6 +240,8 @@ TEST(CameraFaults, ARunWithoutAFrameHasNoCNotZero) {
   EXPECT_TRUE(summary["A_t"].is_number() && summary["A_o"].is_number()) << summary.dump();
   EXPECT_GT(summary["A_o"].get<double>(), 0.0) << "the reference's blocks";
   EXPECT_TRUE(summary["D_m"].is_number()) << summary.dump();
+  EXPECT_NEAR(summary["camera_down_s"].get<double>(), summary["t_s"].get<double>(), 1e-9)
+      << "down all run long";
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 
