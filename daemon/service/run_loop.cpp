@@ -366,11 +366,29 @@ asio::awaitable<bool> RunLoop::stop_robot() {
   co_return false;
 }
 
+RunEnd RunLoop::end_so_far(RunEndKind kind, std::string reason) const {
+  RunEnd end;
+  const auto& why = ending_ ? ending_ : stop_request_;
+  end.kind = why ? why->first : kind;
+  end.reason = why ? why->second : std::move(reason);
+  end.t_s = run_time_s();
+  end.d_a_m = odometry_.distance_m();
+  end.pose = odometry_.pose();
+  end.cycles = cycles_;
+  end.pauses = pauses_;
+  auto paused = paused_total_;
+  if (paused_) paused += Clock::now() - paused_at_;
+  end.paused_s = std::chrono::duration<double>(paused).count();
+  return end;
+}
+
 asio::awaitable<void> RunLoop::end_run(RunEndKind kind, std::string reason) {
+  ending_ = {kind, reason};
   RunEnd end;
   end.kind = kind;
   end.reason = std::move(reason);
   end.robot_stopped = co_await stop_robot();
+  ending_.reset();
   if (paused_) {
     const auto gap = Clock::now() - paused_at_;
     paused_total_ += gap;

@@ -112,6 +112,10 @@ class RunLoop {
   // Ends any run, commands D,0,0, ends the loop; `done` runs once the robot was told to stop
   // (or could not be: link down).
   void shutdown(std::function<void()> done);
+  // The run's end as far as it has come, for an end the loop cannot finish (the daemon's stop
+  // past its wait): the kind and reason of the end underway or asked for (the given ones if
+  // neither), run time, distance, pose, cycles and pauses; robot_stopped false.
+  RunEnd end_so_far(RunEndKind kind, std::string reason) const;
 
   bool active() const { return phase_ != Phase::idle; }
   // The loop's coroutine has returned (after shutdown): nothing of it waits on the io_context.
@@ -147,6 +151,7 @@ class RunLoop {
   std::optional<planner::Planner> planner_;
   Phase phase_ = Phase::idle;
   std::optional<std::pair<RunEndKind, std::string>> stop_request_;
+  std::optional<std::pair<RunEndKind, std::string>> ending_;  // end_run() underway
   bool quit_ = false;
   bool finished_ = false;
   std::function<void()> on_quit_;

@@ -218,9 +218,13 @@ void Service::finish_shutdown() {
   shut_down_ = true;
   shutdown_timer_.cancel();
   if (run_) {
-    RunEnd end;
-    end.reason = "the daemon stopped before the robot acknowledged";
-    if (run_->last) {
+    // How the run was ending (a stop asked for, a failure underway), with its pauses; the loop
+    // could not finish it, and the robot's stop went unacknowledged.
+    const std::string unacknowledged = "the daemon stopped before the robot acknowledged";
+    RunEnd end = loop_ ? loop_->end_so_far(RunEndKind::stopped, unacknowledged) : RunEnd{};
+    if (!loop_) end.reason = unacknowledged;
+    if (end.reason != unacknowledged) end.reason += "; " + unacknowledged + " its stop";
+    if (run_->last && !loop_) {
       end.t_s = run_->last->t_s;
       end.d_a_m = run_->last->d_a_m;
       end.pose = run_->last->pose;

@@ -350,6 +350,43 @@ TEST(SerialFaults, APauseLongerThanLinkLossTimeoutFailsTheRunWhileTheLineIsStill
   EXPECT_FALSE(std::any_of(after.begin(), after.end(), is_motion));
 }
 
+// A robot that stops answering as the daemon is told to stop: the daemon does not wait past
+// its bound for the stop's answer, and the summary it writes says how the run was ending (the
+// stop asked for), with its pauses, and that the robot's stop went unacknowledged.
+TEST(SerialFaults, AStopTheRobotNeverAnswersLeavesASummaryOfHowTheRunWasEnding) {
+  Rig rig;
+  // Each command waits up to 4 s (a second and three retries): the stop outlasts the daemon's
+  // 6 s bound on it.
+  ASSERT_NO_FATAL_FAILURE(rig.start({}, {{"timeout_ms", 1000}, {"retries", 3}}));
+  const std::string id = start_run(*rig.client);
+  ASSERT_FALSE(id.empty());
+  // The robot goes silent at once: the run cannot end by itself.
+  ASSERT_EQ(::kill(rig.emu->child.pid, SIGSTOP), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const auto t = rig.daemon->terminate();
+  ::kill(rig.emu->child.pid, SIGCONT);
+  EXPECT_EQ(t.code, 0) << t.err;
+  EXPECT_LT(t.exit_ms, 9000.0) << "systemd's TimeoutStopSec is 10 s";
+  // Silent from the run's first commands on (the start's D,0,0 or G,0,0), the run was failing
+  // when the daemon gave its stop up; silent from its first cycles, it was being stopped. That
+  // is its state and reason, not a plain "stopped".
+  const json s = rig.summary(id);
+  const std::string reason = s["reason"];
+  EXPECT_TRUE(reason.ends_with("; the daemon stopped before the robot acknowledged its stop"))
+      << reason;
+  if (s["state"] == "failed") {
+    EXPECT_TRUE(reason.starts_with("cannot stop the robot before the run: ") ||
+                reason.starts_with("cannot reset the robot's counters: "))
+        << reason;
+  } else {
+    EXPECT_EQ(s["state"], "stopped") << s.dump();
+    EXPECT_TRUE(reason.starts_with("the daemon is stopping; ")) << reason;
+  }
+  EXPECT_EQ(s["robot_stopped"], false);
+  EXPECT_EQ(s["pauses"], 0) << s.dump();
+  rig.stop_emulator();
+}
+
 TEST(SerialFaults, ARobotResetMidRunIsReportedAndTheRunGoesOnWithoutAnOdometryJump) {
   Rig rig;
   ASSERT_NO_FATAL_FAILURE(rig.start({"reset@8"}));
