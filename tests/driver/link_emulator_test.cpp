@@ -142,7 +142,11 @@ TEST(LinkEmulator, NoisyLineTwoMinuteDriveCompletesAndOdometryNeverJumps) {
   setup.server.seed = 3;
   Rig rig(setup);
   khepera::DriverOptions options;
-  options.timeout = 20ms;
+  // Long enough that the emulator's thread, descheduled on a loaded machine (CI runs four tests
+  // at once on two cores), is not taken for a lost reply: at 20 ms, one run in three under such
+  // load failed moves that the line's faults alone never fail, and the odometry drifted off the
+  // truth (0.14 to 0.59 m; see the closing note of this change). A dropped reply costs this much.
+  options.timeout = 60ms;
   options.down_after_failures = 50;
   rig.start(options);
   auto odometry = rig.odometry();
