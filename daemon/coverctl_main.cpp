@@ -49,7 +49,11 @@ constexpr const char* kHelp =
     "                      may start and stop runs, with the token that shows the buttons\n"
     "\n"
     "Exit status: 0 ok, 1 the daemon answered an error (or a tailed run failed), 2 bad usage,\n"
-    "3 cannot connect to the daemon.\n";
+    "3 cannot connect to the daemon, or lost it (it stopped or restarted meanwhile).\n";
+
+// The daemon went away mid-conversation: as good as not reachable (exit 3), not an error it
+// answered (exit 1).
+const char* const lost_connection = "lost the connection to the daemon (it stopped or restarted)";
 
 struct Failure {
   int code;
@@ -99,7 +103,7 @@ class Client {
     const std::string line = message.dump() + "\n";
     for (std::size_t done = 0; done < line.size();) {
       const ssize_t n = ::send(fd_.get(), line.data() + done, line.size() - done, MSG_NOSIGNAL);
-      if (n <= 0) throw Failure{kDaemonError, "the daemon closed the connection"};
+      if (n <= 0) throw Failure{kCannotConnect, lost_connection};
       done += static_cast<std::size_t>(n);
     }
   }
@@ -126,7 +130,7 @@ class Client {
       if (r <= 0) continue;
       char chunk[65536];
       const ssize_t n = ::read(fd_.get(), chunk, sizeof chunk);
-      if (n <= 0) throw Failure{kDaemonError, "the daemon closed the connection"};
+      if (n <= 0) throw Failure{kCannotConnect, lost_connection};
       buffer_.append(chunk, static_cast<std::size_t>(n));
     }
   }

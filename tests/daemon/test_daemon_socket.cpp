@@ -258,6 +258,20 @@ TEST(DaemonCli, CheckConfigExitsZeroOrTwo) {
   EXPECT_EQ(r.code, 2);
 }
 
+// A tail whose daemon goes away (killed, or restarted by systemd) has lost it: exit 3, as for a
+// daemon it cannot reach, not 1, which means the daemon answered an error.
+TEST(DaemonCli, ATailWhoseDaemonGoesAwayExitsThree) {
+  RunningDaemon d(paced_setup());  // a run of some seconds
+  ASSERT_TRUE(d.ready);
+  ASSERT_FALSE(start_run(d.client).empty());
+  Child tail = spawn({kCoverctl, "--socket", d.daemon.socket, "tail"});
+  ASSERT_FALSE(tail.first_line(std::chrono::seconds(10)).empty()) << "tail printed nothing";
+  d.daemon.stop(SIGKILL);
+  std::string err;
+  EXPECT_EQ(tail.finish(0, nullptr, &err), 3) << err;
+  EXPECT_NE(err.find("lost the connection to the daemon"), std::string::npos) << err;
+}
+
 // A datagram socket standing in for systemd's notify socket.
 struct NotifySocket {
   int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
