@@ -53,7 +53,8 @@ constexpr const char* kHelp =
 
 // The daemon went away mid-conversation: as good as not reachable (exit 3), not an error it
 // answered (exit 1).
-const char* const lost_connection = "lost the connection to the daemon (it stopped or restarted)";
+constexpr const char* kLostConnection =
+    "lost the connection to the daemon (it stopped or restarted)";
 
 struct Failure {
   int code;
@@ -103,7 +104,7 @@ class Client {
     const std::string line = message.dump() + "\n";
     for (std::size_t done = 0; done < line.size();) {
       const ssize_t n = ::send(fd_.get(), line.data() + done, line.size() - done, MSG_NOSIGNAL);
-      if (n <= 0) throw Failure{kCannotConnect, lost_connection};
+      if (n <= 0) throw Failure{kCannotConnect, kLostConnection};
       done += static_cast<std::size_t>(n);
     }
   }
@@ -130,7 +131,7 @@ class Client {
       if (r <= 0) continue;
       char chunk[65536];
       const ssize_t n = ::read(fd_.get(), chunk, sizeof chunk);
-      if (n <= 0) throw Failure{kCannotConnect, lost_connection};
+      if (n <= 0) throw Failure{kCannotConnect, kLostConnection};
       buffer_.append(chunk, static_cast<std::size_t>(n));
     }
   }

@@ -220,16 +220,10 @@ void Service::finish_shutdown() {
   if (run_) {
     // How the run was ending (a stop asked for, a failure underway), with its pauses; the loop
     // could not finish it, and the robot's stop went unacknowledged.
+    // (A run exists only through the loop, which the constructor made.)
     const std::string unacknowledged = "the daemon stopped before the robot acknowledged";
-    RunEnd end = loop_ ? loop_->end_so_far(RunEndKind::stopped, unacknowledged) : RunEnd{};
-    if (!loop_) end.reason = unacknowledged;
+    RunEnd end = loop_->end_so_far(RunEndKind::stopped, unacknowledged);
     if (end.reason != unacknowledged) end.reason += "; " + unacknowledged + " its stop";
-    if (run_->last && !loop_) {
-      end.t_s = run_->last->t_s;
-      end.d_a_m = run_->last->d_a_m;
-      end.pose = run_->last->pose;
-      end.cycles = run_->last->cycle;
-    }
     on_run_end(end);
   }
   watchdog_timer_.cancel();
