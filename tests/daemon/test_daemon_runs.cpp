@@ -100,20 +100,32 @@ TEST(DaemonRun, WithoutACameraOrAWorldARealRobotsRunHasNoDm) {
   ASSERT_TRUE(daemon.running);
   RpcClient client(daemon.socket);
   wait_serial_up(client);
-  ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"metrics"}}})), 0);
+  ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"metrics", "run"}}})), 0);
   const std::string run = start_run(client);
   ASSERT_FALSE(run.empty());
-  for (int seen = 0; seen < 5;) {
-    auto m = client.next_event("metrics", std::chrono::seconds(10));
-    ASSERT_TRUE(m) << "no metrics";
+  // Five metrics events, or as many as the run has: on an idle machine the lockstep run over
+  // the small tray may end first.
+  int seen = 0;
+  bool ended = false;
+  while (seen < 5 && !ended) {
+    auto m = client.next(std::chrono::seconds(10));
+    ASSERT_TRUE(m) << "no event";
+    if (!m->contains("method")) continue;
     const json& p = (*m)["params"];
     if (p["run"] != run) continue;
+    if ((*m)["method"] == "run") {
+      ended = p["state"] != "started";
+      continue;
+    }
     EXPECT_TRUE(p["D_m"].is_null()) << p.dump();
     EXPECT_TRUE(p["E"].is_null()) << p.dump();
     EXPECT_GE(p["D_a"].get<double>(), 0.0);
     ++seen;
   }
-  ASSERT_EQ(error_code(client.call("stop")), 0);
+  EXPECT_GT(seen, 0);
+  if (!ended) {
+    ASSERT_EQ(error_code(client.call("stop")), 0);
+  }
   EXPECT_TRUE(read_json(dir / "runs/" + run + "/summary.json")["D_m"].is_null());
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
