@@ -8,7 +8,7 @@
 namespace coverd::camera {
 
 BaselineMap::BaselineMap(const MapSettings& settings, const cv::Mat& reference)
-    : settings_(settings) {
+    : settings_(settings), change_limit_px_(change_limit_px(settings)) {
   if (reference.type() != CV_8UC3 || reference.empty())
     throw std::invalid_argument("the reference must be a colour (8-bit BGR) image");
   if (auto why = settings_problem(settings, reference.cols, reference.rows); !why.empty())
@@ -37,7 +37,7 @@ BaselineMap::BaselineMap(const MapSettings& settings, const cv::Mat& reference)
                                                       static_cast<double>(areas_.obstacle_px), 0);
 }
 
-void BaselineMap::add_frame(const cv::Mat& frame) {
+bool BaselineMap::add_frame(const cv::Mat& frame) {
   if (frame.channels() == 3) {
     cv::cvtColor(frame, grey_, cv::COLOR_BGR2GRAY);
   } else {
@@ -57,12 +57,14 @@ void BaselineMap::add_frame(const cv::Mat& frame) {
   cv::threshold(diff_, binary_, settings_.threshold, 255, cv::THRESH_BINARY);
   cv::warpPerspective(binary_, warped_, to_frame_, covered_.size(),
                       cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
+  if (static_cast<std::size_t>(cv::countNonZero(warped_)) > change_limit_px_) return false;
   cv::bitwise_or(covered_, warped_, covered_);
   cv::bitwise_and(covered_, free_, counted_);
   areas_.covered_px = static_cast<std::size_t>(cv::countNonZero(counted_));
   areas_.coverage_percent = metrics::coverage_percent(static_cast<double>(areas_.total_px),
                                                       static_cast<double>(areas_.obstacle_px),
                                                       static_cast<double>(areas_.covered_px));
+  return true;
 }
 
 }  // namespace coverd::camera

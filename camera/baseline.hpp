@@ -16,7 +16,9 @@ class BaselineMap {
   // Same contract as CoverageMap's constructor.
   BaselineMap(const MapSettings& settings, const cv::Mat& reference);
 
-  void add_frame(const cv::Mat& frame);  // CV_8UC3 BGR or CV_8UC1 luma
+  // CV_8UC3 BGR or CV_8UC1 luma. False when left out, as CoverageMap leaves it out: the frame
+  // differs over more than change_limit_px() map pixels (here counted over the whole map).
+  bool add_frame(const cv::Mat& frame);
   MapAreas areas() const { return areas_; }
   const cv::Mat& covered() const { return covered_; }
   const cv::Mat& obstacles() const { return obstacles_; }
@@ -29,6 +31,7 @@ class BaselineMap {
   cv::Mat free_;  // 255 where not obstacle
   cv::Mat covered_;
   MapAreas areas_;
+  std::size_t change_limit_px_ = 0;
   // Scratch images, kept between frames.
   cv::Mat grey_, diff_, binary_, warped_, counted_;
 };

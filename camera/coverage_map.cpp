@@ -15,8 +15,8 @@ namespace {
 
 // Rows of the background stripe: the map is swept once every kStripes frames.
 constexpr int kStripes = 128;
-// How far beyond the last frame's finding the window reaches, in map pixels, and how much it
-// grows each time what it finds touches its edge.
+// How far beyond the last frame's finding the window reaches, in map pixels, and its first step
+// of growth when what it finds touches its edge.
 constexpr int kMarginPx = 6;
 
 std::string point_text(const Eigen::Vector2d& p) {
@@ -33,6 +33,9 @@ std::string settings_problem(const MapSettings& s, int frame_w, int frame_h) {
            std::to_string(s.map_h);
   if (s.threshold < 0 || s.threshold > 254)
     return "the threshold must be in 0..254, not " + std::to_string(s.threshold);
+  if (!(s.max_change_percent > 0 && s.max_change_percent <= 100))
+    return "the largest change must be more than 0 and at most 100 percent of the map, not " +
+           std::to_string(s.max_change_percent);
   if (auto why = quad_problem(s.corners)) return *why;
   for (std::size_t i = 0; i < s.corners.size(); ++i) {
     const auto& p = s.corners[i];
@@ -41,6 +44,11 @@ std::string settings_problem(const MapSettings& s, int frame_w, int frame_h) {
              std::to_string(frame_w) + " x " + std::to_string(frame_h) + " frame";
   }
   return {};
+}
+
+std::size_t change_limit_px(const MapSettings& s) {
+  const double total = static_cast<double>(s.map_w) * s.map_h;
+  return static_cast<std::size_t>(std::floor(total * s.max_change_percent / 100.0));
 }
 
 std::vector<std::int32_t> sample_table(const MapSettings& s, int frame_w, int frame_h) {
@@ -102,6 +110,7 @@ CoverageMap::CoverageMap(const MapSettings& settings, const cv::Mat& reference)
   if (auto why = settings_problem(settings, frame_w_, frame_h_); !why.empty())
     throw std::invalid_argument(why);
   source_ = sample_table(settings, frame_w_, frame_h_);
+  change_limit_px_ = change_limit_px(settings);
   ref_luma_.resize(source_.size());
   covered_ = cv::Mat::zeros(settings.map_h, settings.map_w, CV_8UC1);
   obstacles_ = cv::Mat::zeros(settings.map_h, settings.map_w, CV_8UC1);
@@ -124,6 +133,8 @@ void CoverageMap::clear() {
   covered_.setTo(0);
   covered_px_ = 0;
   frames_ = 0;
+  rejected_ = 0;
+  differing_px_ = 0;
   last_found_ = {};
 }
 
@@ -146,6 +157,7 @@ CoverageMap::Box CoverageMap::scan_rows(const Box& win, const std::uint8_t* fram
   std::uint8_t* covered = covered_.ptr<std::uint8_t>();
   const std::uint8_t* obstacle = obstacles_.ptr<std::uint8_t>();
   std::size_t newly = 0;
+  std::size_t differing = 0;
   for (int r = win.r0; r <= win.r1; ++r) {
     const std::size_t row = static_cast<std::size_t>(r) * w;
     const std::int32_t* src = source_.data() + row;
@@ -168,12 +180,14 @@ CoverageMap::Box CoverageMap::scan_rows(const Box& win, const std::uint8_t* fram
         d = g - ref[c];
       }
       if (d <= threshold) continue;
+      ++differing;
       if (first < 0) first = c;
       last = c;
       const std::size_t i = row + c;
       if (covered[i] == 0) {
         covered[i] = 255;
         newly += obstacle[i] == 0;
+        newly_set_.push_back(i);
       }
     }
     if (first >= 0) {
@@ -182,6 +196,7 @@ CoverageMap::Box CoverageMap::scan_rows(const Box& win, const std::uint8_t* fram
     }
   }
   covered_px_ += newly;
+  differing_px_ += differing;
   examined_px_ += static_cast<std::size_t>(win.c1 - win.c0 + 1) * (win.r1 - win.r0 + 1);
   return found;
 }
@@ -203,7 +218,7 @@ CoverageMap::Box CoverageMap::scan(const Box& win, const cv::Mat& frame) {
   return {};
 }
 
-void CoverageMap::add_frame(const cv::Mat& frame_in) {
+bool CoverageMap::add_frame(const cv::Mat& frame_in) {
   if (frame_in.cols != frame_w_ || frame_in.rows != frame_h_)
     throw std::invalid_argument("a " + std::to_string(frame_in.cols) + " x " +
                                 std::to_string(frame_in.rows) + " frame for a " +
@@ -213,42 +228,62 @@ void CoverageMap::add_frame(const cv::Mat& frame_in) {
     throw std::invalid_argument("frames must be 8-bit BGR or 8-bit luma");
   const cv::Mat frame = frame_in.isContinuous() ? frame_in : frame_in.clone();
   examined_px_ = 0;
-  ++frames_;
+  newly_set_.clear();
   const Box all = full();
+  // Each window scan covers the one before it, so its count is the frame's count so far.
+  const auto scan_window = [&](const Box& win) {
+    differing_px_ = 0;
+    return scan(win, frame);
+  };
+  const auto too_changed = [&] { return differing_px_ > change_limit_px_; };
   Box found;
   if (last_found_.empty()) {
-    found = scan(all, frame);
+    found = scan_window(all);
   } else {
     Box win{std::max(0, last_found_.c0 - kMarginPx), std::max(0, last_found_.r0 - kMarginPx),
             std::min(all.c1, last_found_.c1 + kMarginPx),
             std::min(all.r1, last_found_.r1 + kMarginPx)};
-    found = scan(win, frame);
+    found = scan_window(win);
     // Grow towards every side that what was found touches, until it touches none (or the map's
-    // edge): a blob is then wholly inside. Rescanning is harmless, the OR is idempotent.
-    for (;;) {
-      if (found.empty()) break;
+    // edge): a blob is then wholly inside. Rescanning is harmless, the OR is idempotent. The step
+    // doubles each time, so that a large blob costs a few scans of about its size, not dozens.
+    for (int step = kMarginPx; !found.empty() && !too_changed(); step *= 2) {
       Box grown = win;
-      if (found.c0 == win.c0) grown.c0 = std::max(0, win.c0 - kMarginPx);
-      if (found.r0 == win.r0) grown.r0 = std::max(0, win.r0 - kMarginPx);
-      if (found.c1 == win.c1) grown.c1 = std::min(all.c1, win.c1 + kMarginPx);
-      if (found.r1 == win.r1) grown.r1 = std::min(all.r1, win.r1 + kMarginPx);
+      if (found.c0 == win.c0) grown.c0 = std::max(0, win.c0 - step);
+      if (found.r0 == win.r0) grown.r0 = std::max(0, win.r0 - step);
+      if (found.c1 == win.c1) grown.c1 = std::min(all.c1, win.c1 + step);
+      if (found.r1 == win.r1) grown.r1 = std::min(all.r1, win.r1 + step);
       if (grown.c0 == win.c0 && grown.r0 == win.r0 && grown.c1 == win.c1 && grown.r1 == win.r1)
         break;
       win = grown;
-      found = scan(win, frame);
+      found = scan_window(win);
     }
     // The robot left the window (a jump, or it left the view): look everywhere, this frame.
-    if (found.empty()) found = scan(all, frame);
+    if (found.empty()) found = scan_window(all);
   }
-  // The background stripe, so that a second thing in view is found within kStripes frames.
+  // The background stripe, so that a second thing in view is found within kStripes frames. (Its
+  // count may include pixels the window counted: the limit is a coarse bound, not a measure.)
   const int rows = (settings_.map_h + kStripes - 1) / kStripes;
   const int r0 = stripe_ * rows;
   stripe_ = (stripe_ + 1) % kStripes;
-  if (r0 < settings_.map_h) {
+  if (!too_changed() && r0 < settings_.map_h) {
     const Box band{0, r0, all.c1, std::min(all.r1, r0 + rows - 1)};
     found.add(scan(band, frame));
   }
+  if (too_changed()) {
+    // Left out whole: what it set is unset, and the next frame starts from the last taken one's.
+    std::uint8_t* covered = covered_.ptr<std::uint8_t>();
+    const std::uint8_t* obstacle = obstacles_.ptr<std::uint8_t>();
+    for (const std::size_t i : newly_set_) {
+      covered[i] = 0;
+      covered_px_ -= obstacle[i] == 0;
+    }
+    ++rejected_;
+    return false;
+  }
+  ++frames_;
   last_found_ = found;
+  return true;
 }
 
 }  // namespace coverd::camera

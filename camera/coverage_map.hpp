@@ -12,6 +12,14 @@
 // not the map's size, and the map equals what the whole-frame pipeline (camera/baseline.hpp) makes
 // whenever the differing pixels stay within reach of the window, as a moving robot does.
 //
+// A frame that differs from the reference over more than max_change_percent of the map is not a
+// robot moving (a light switched off or on, a camera's auto-exposure settling after a reopen, the
+// camera knocked, a person leaning over the tray): ORed in, it would stay covered for good. Such
+// a frame is left out of the map whole, and counted. What it differs over is counted in the
+// window the frame is scanned in, which grows over a change that large; the window stops growing
+// as soon as the count passes the limit (at the default, a rejected frame examines about 28 % of
+// the map, where a taken one examines a window around the robot).
+//
 // Not thread-safe: one owner (the camera thread or a tool's loop).
 
 #include <cstddef>
@@ -35,6 +43,7 @@ struct MapSettings {
   int map_h = 512;                         // camera.map_size[1]
   int threshold = 127;                     // camera.threshold: eq. (3), covered when diff > it
   Polarity polarity = Polarity::absolute;  // camera.polarity
+  double max_change_percent = 10;          // camera.max_change_percent: a larger change is no robot
 };
 
 struct MapAreas {
@@ -57,8 +66,12 @@ inline bool is_red(std::uint8_t b, std::uint8_t g, std::uint8_t r) {
 }
 
 // Why `s` cannot make a map for frames of frame_w x frame_h (map size out of 1..8192, corners
-// not a convex quadrilateral, a corner outside the frame, threshold out of 0..254), or "".
+// not a convex quadrilateral, a corner outside the frame, threshold out of 0..254,
+// max_change_percent out of (0, 100]), or "".
 std::string settings_problem(const MapSettings& s, int frame_w, int frame_h);
+
+// The most map pixels a frame may differ over and still be mapped: max_change_percent of the map.
+std::size_t change_limit_px(const MapSettings& s);
 
 // The frame pixel (index y * frame_w + x) that map pixel i reads: nearest neighbour of the
 // deskew, rounded exactly as cv::warpPerspective(INTER_NEAREST | WARP_INVERSE_MAP) rounds it, so
@@ -72,13 +85,15 @@ class CoverageMap {
   CoverageMap(const MapSettings& settings, const cv::Mat& reference);
 
   // One frame of the reference's size: CV_8UC3 BGR, or CV_8UC1 already luma (a YUYV camera's,
-  // yuyv_luma). Throws std::invalid_argument on another size or type.
-  void add_frame(const cv::Mat& frame);
+  // yuyv_luma). Throws std::invalid_argument on another size or type. False when the frame was
+  // left out: it differs from the reference over more than max_change_percent of the map.
+  bool add_frame(const cv::Mat& frame);
   // Forgets the coverage (a new run); keeps the reference and the obstacles.
   void clear();
 
   MapAreas areas() const;
-  std::size_t frames() const { return frames_; }
+  std::size_t frames() const { return frames_; }             // frames taken into the map
+  std::size_t rejected_frames() const { return rejected_; }  // frames left out, as too changed
   // Map pixels examined by the last add_frame (for the benchmark).
   std::size_t examined_px() const { return examined_px_; }
   // 255 where the robot was seen (on obstacle pixels too, which A_r leaves out), else 0.
@@ -110,9 +125,13 @@ class CoverageMap {
   std::size_t obstacle_px_ = 0;
   std::size_t covered_px_ = 0;
   std::size_t frames_ = 0;
+  std::size_t rejected_ = 0;
   std::size_t examined_px_ = 0;
-  Box last_found_;  // what differed in the previous frame
-  int stripe_ = 0;  // next background stripe
+  std::size_t change_limit_px_ = 0;
+  std::size_t differing_px_ = 0;        // this frame's: in the last window scan, and the stripe
+  std::vector<std::size_t> newly_set_;  // map pixels this frame set, to undo if it is left out
+  Box last_found_;                      // what differed in the previous frame
+  int stripe_ = 0;                      // next background stripe
 };
 
 }  // namespace coverd::camera

@@ -112,8 +112,8 @@ void yuyv_luma(const cv::Mat& yuyv, cv::Mat& out);
 // OpenCV's V4L2 back end waits up to OPENCV_VIDEOIO_V4L_SELECT_TIMEOUT seconds (10 unless set)
 // inside one read for a frame, so a stalled camera holds the capture thread, its reopening and
 // the daemon's exit that long. This sets it to `read_timeout_ms` rounded up to whole seconds
-// (1 to 10), unless the environment already does. It calls setenv(): call it before other threads run.
-// OpenCV reads the variable once, at the first wait.
+// (1 to 10), unless the environment already does. It calls setenv(): call it before other threads
+// run. OpenCV reads the variable once, at the first wait.
 void bound_v4l2_frame_wait(int read_timeout_ms);
 
 class V4l2Source final : public FrameSource {

@@ -19,6 +19,7 @@ MapSettings map_settings(const config::Config& config) {
   s.map_h = cam.map_size[1];
   s.threshold = cam.threshold;
   s.polarity = cam.polarity;
+  s.max_change_percent = cam.max_change_percent;
   return s;
 }
 
@@ -28,6 +29,7 @@ void check_map_settings(const MapSettings& s, cv::Size frame, const config::Conf
   std::string key = "camera.corners";
   if (why.rfind("the map size", 0) == 0) key = "camera.map_size";
   if (why.rfind("the threshold", 0) == 0) key = "camera.threshold";
+  if (why.rfind("the largest change", 0) == 0) key = "camera.max_change_percent";
   throw config::InputError(config.source.string(), key, why);
 }
 

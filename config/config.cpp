@@ -99,6 +99,7 @@ void read_camera(const Reader& r, CameraConfig& c) {
   const auto reference = o.optional("reference");
   const auto threshold = o.optional("threshold");
   const auto polarity = o.optional("polarity");
+  const auto max_change = o.optional("max_change_percent");
   const auto width = o.optional("width");
   const auto height = o.optional("height");
   const auto fps = o.optional("fps");
@@ -139,6 +140,7 @@ void read_camera(const Reader& r, CameraConfig& c) {
       polarity->fail(expected);
     }
   }
+  if (max_change) c.max_change_percent = max_change->number_in(0.0, 100.0);
   if (width) c.width = width->integer(16, 8192);
   if (height) c.height = height->integer(16, 8192);
   if (fps) c.fps = fps->number_in(0.0, 1000.0);

@@ -45,10 +45,13 @@ struct CameraConfig {
   std::string reference;                                        // camera.reference (path)
   int threshold = 127;  // camera.threshold: eq. (3), the robot where the difference exceeds it
   CameraPolarity polarity = CameraPolarity::absolute;  // camera.polarity
-  int width = 640;                                     // camera.width: V4L2 frame size, pixels
-  int height = 480;                                    // camera.height
-  double fps = 25.0;                                   // camera.fps: V4L2 frame rate
-  std::string pixel_format = "YUYV";                   // camera.pixel_format: "YUYV" | "MJPG"
+  // camera.max_change_percent: a frame differing from the reference over more of the map than
+  // this is no robot (a light, auto-exposure, a knock): it is left out of the map.
+  double max_change_percent = 10;
+  int width = 640;                    // camera.width: V4L2 frame size, pixels
+  int height = 480;                   // camera.height
+  double fps = 25.0;                  // camera.fps: V4L2 frame rate
+  std::string pixel_format = "YUYV";  // camera.pixel_format: "YUYV" | "MJPG"
   int read_timeout_ms = 2000;  // camera.read_timeout_ms: no frame for this long = camera down
   int retry_ms = 1000;         // camera.retry_ms: wait before reopening a lost camera
 };

@@ -30,10 +30,13 @@ constexpr const char* kMeasureUsage =
     "robot) and thresholded (equations 2-3, camera.threshold, default 127), deskewed into a\n"
     "camera.map_size map (equations 4-7, from camera.corners) and ORed into the coverage map.\n"
     "Obstacles are the red pixels of the deskewed reference. Prints A_t, A_o, A_r (pixels) and\n"
-    "C = 100 A_r / (A_t - A_o) (equation 8, percent). From the configuration file only the\n"
-    "camera section is used, and only camera.corners is required. The video may be any format\n"
-    "OpenCV's FFmpeg back end reads; its frames must have the reference's size. Motion JPEG is\n"
-    "read as its luma alone (JPEG's Y is equation 1's grey), which halves the decoding.";
+    "C = 100 A_r / (A_t - A_o) (equation 8, percent). A frame that differs from the reference\n"
+    "over more than camera.max_change_percent of the map (default 10: a light switched off, the\n"
+    "exposure changing) is left out and counted. The configuration file is checked whole, as\n"
+    "the daemon checks it; measure uses its camera section, where only camera.corners is\n"
+    "required. The video may be any format OpenCV's FFmpeg back end reads; its frames must have\n"
+    "the reference's size. Motion JPEG is read as its luma alone (JPEG's Y is equation 1's\n"
+    "grey), which halves the decoding.";
 
 }  // namespace
 
@@ -48,7 +51,9 @@ int run_measure(int argc, char** argv) {
       "coverd configuration (camera.corners, camera.map_size, ...)")(
       "map-out", po::value(&map_out)->value_name("PNG"),
       "write the false-colour coverage map (covered, obstacle, missed) here")(
-      "json", "print {\"A_t\", \"A_o\", \"A_r\", \"C\", \"frames\"} as one JSON object");
+      "json",
+      "print {\"A_t\", \"A_o\", \"A_r\", \"C\", \"frames\", \"rejected_frames\"} as one JSON "
+      "object");
   po::variables_map vm;
   if (auto code = cli::parse_options("measure", kMeasureUsage, desc, argc, argv, vm)) return *code;
 
@@ -105,17 +110,21 @@ int run_measure(int argc, char** argv) {
     }
   }
   const camera::MapAreas a = map->areas();
+  const std::size_t read = map->frames() + map->rejected_frames();
   if (vm.count("json")) {
-    nlohmann::json j{{"A_t", a.total_px},
-                     {"A_o", a.obstacle_px},
-                     {"A_r", a.covered_px},
-                     {"C", nullptr},
-                     {"frames", map->frames()}};
+    nlohmann::json j{{"A_t", a.total_px},   {"A_o", a.obstacle_px},
+                     {"A_r", a.covered_px}, {"C", nullptr},
+                     {"frames", read},      {"rejected_frames", map->rejected_frames()}};
     if (!std::isnan(a.coverage_percent)) j["C"] = a.coverage_percent;
     std::cout << j.dump() << '\n';
   } else {
-    std::printf("frames %zu (%.2f s, %.0f frames/s)\n", map->frames(), wall_s,
-                static_cast<double>(map->frames()) / wall_s);
+    std::printf("frames %zu (%.2f s, %.0f frames/s)\n", read, wall_s,
+                static_cast<double>(read) / wall_s);
+    if (map->rejected_frames() > 0)
+      std::printf(
+          "left out %zu frames that differ from the reference over more than %g %% of the map "
+          "(camera.max_change_percent)\n",
+          map->rejected_frames(), map->settings().max_change_percent);
     std::printf("A_t = %zu px, A_o = %zu px, A_r = %zu px\n", a.total_px, a.obstacle_px,
                 a.covered_px);
     if (std::isnan(a.coverage_percent))

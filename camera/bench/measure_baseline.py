@@ -46,6 +46,8 @@ def main():
     map_w, map_h = camera.get("map_size", [512, 512])
     threshold = camera.get("threshold", 127)
     polarity = camera.get("polarity", "absolute")
+    # coverd leaves out a frame that differs over more of the map than this (a light, the exposure).
+    change_limit = int(map_w * map_h * camera.get("max_change_percent", 10) / 100.0)
     scale = np.array([[1.0 / map_w, 0.0, 0.5 / map_w],
                       [0.0, -1.0 / map_h, 1.0 - 0.5 / map_h],
                       [0.0, 0.0, 1.0]])
@@ -69,6 +71,7 @@ def main():
         sys.exit(f"{args.video}: cannot read the video")
     covered = np.zeros((map_h, map_w), np.uint8)
     frames = 0
+    rejected = 0
     a_r = 0
     while True:
         ok, frame = capture.read()
@@ -83,12 +86,15 @@ def main():
             diff = cv2.absdiff(grey, ref_grey)
         _, binary = cv2.threshold(diff, threshold, 255, cv2.THRESH_BINARY)
         warped = cv2.warpPerspective(binary, to_frame, (map_w, map_h), flags=flags)
+        frames += 1
+        if cv2.countNonZero(warped) > change_limit:
+            rejected += 1
+            continue
         covered = cv2.bitwise_or(covered, warped)
         a_r = cv2.countNonZero(cv2.bitwise_and(covered, free))
-        frames += 1
     c = 100.0 * a_r / (a_t - a_o) if a_t > a_o else None
     print(json.dumps({"A_t": a_t, "A_o": a_o, "A_r": a_r, "C": c, "frames": frames,
-                      "wall_s": time.perf_counter() - t0}))
+                      "rejected_frames": rejected, "wall_s": time.perf_counter() - t0}))
 
 
 if __name__ == "__main__":

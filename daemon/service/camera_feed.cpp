@@ -32,6 +32,7 @@ camera::MapSettings settings_for(const CameraFeedOptions& o, bool sim) {
     s.map_h = o.config.camera.map_size[1];
     s.threshold = o.config.camera.threshold;
     s.polarity = o.config.camera.polarity;
+    s.max_change_percent = o.config.camera.max_change_percent;
     return s;
   }
   return camera::map_settings(o.config);  // throws when camera.corners is absent
@@ -174,6 +175,20 @@ void CameraFeed::set_link(bool up, const std::string& message) {
   });
 }
 
+std::string CameraFeed::describe_source() const {
+  if (sim_) return "rendered camera (sim) of " + options_.world.name;
+  return source_ ? source_->describe() : options_.config.camera.source;
+}
+
+std::string CameraFeed::too_changed_message() const {
+  return fmt::format(
+      "{}: frames differ from the reference over more than {:g} % of the map "
+      "(camera.max_change_percent), which no robot does: a light switched on or off, the "
+      "exposure changing, the camera moved or something else in view. They are left out of the "
+      "map until one fits again (or capture a new reference with the tray empty)",
+      describe_source(), options_.config.camera.max_change_percent);
+}
+
 CoverageAreas CameraFeed::map_areas() const {
   const camera::MapAreas a = map_->areas();
   return {static_cast<double>(a.total_px), static_cast<double>(a.obstacle_px),
@@ -221,7 +236,7 @@ bool CameraFeed::ensure_source() {
       return false;
     }
     // Not while its frames cannot be mapped: the link would flap at the frame rate.
-    if (unmappable_.empty()) set_link(true, "rendered camera (sim) of " + options_.world.name);
+    if (unmappable_.empty()) set_link(true, describe_source());
     return true;
   }
   if (source_) return true;
@@ -304,7 +319,7 @@ std::string CameraFeed::take_reference(cv::Mat& reference) {
     spdlog::warn(
         "the reference frame from {} has no colour: no red obstacles can be told in it, "
         "so A_o is 0 (set camera.reference to a colour image of the arena)",
-        source_ ? source_->describe() : options_.config.camera.source);
+        describe_source());
   reference = as_bgr(frame);
   return {};
 }
@@ -446,12 +461,19 @@ void CameraFeed::thread_main() {
       // Outside runs a camera is still read, so that its link state stays current.
       if (acquire(frame_, true) && run_active_ && map_) {
         try {
-          map_->add_frame(frame_);
-          mapped = true;
-          if (sim_) mapped_until_s_.store(frame_t_s_);
-          if (!unmappable_.empty()) {
-            unmappable_.clear();
-            set_link(true, source_ ? source_->describe() : options_.config.camera.source);
+          const bool taken = map_->add_frame(frame_);
+          if (sim_) mapped_until_s_.store(frame_t_s_);  // handled, taken or not
+          if (taken) {
+            mapped = true;
+            if (!unmappable_.empty()) {
+              unmappable_.clear();
+              set_link(true, describe_source());
+            }
+          } else if (unmappable_.empty()) {
+            // Down until a frame is taken again: C stays what it was (C_stale), and the time
+            // counts in camera_down_s.
+            unmappable_ = too_changed_message();
+            set_link(false, unmappable_);
           }
         } catch (const std::exception& e) {
           const auto& cam = options_.config.camera;

@@ -85,6 +85,9 @@ class CameraFeed final : public CoverageFeed {
   std::string take_reference(cv::Mat& reference);  // a frame now, as BGR; or why there is none
   bool ensure_source();                            // camera thread
   void set_link(bool up, const std::string& message);
+  std::string describe_source() const;  // camera thread: the source, as its link messages name it
+  // Camera thread: why frames that differ over too much of the map are left out of it.
+  std::string too_changed_message() const;
   CoverageAreas map_areas() const;  // map_'s, camera thread
   void post_areas();
   void post(std::function<void()> f);

@@ -10,6 +10,7 @@
 // "obstacle_share", "video", "reference", "config"} on stdout.
 
 #include <boost/program_options.hpp>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -26,7 +27,7 @@
 int main(int argc, char** argv) {
   namespace po = boost::program_options;
   using namespace coverd;
-  std::string out_dir, world_file, view_name = "oblique", skip, codec = "FFV1";
+  std::string out_dir, world_file, view_name = "oblique", skip, codec = "FFV1", dark;
   std::uint64_t seed = 1;
   double step_mm = 4, spacing_mm = 50;
   int max_strips = 1000;
@@ -41,8 +42,10 @@ int main(int argc, char** argv) {
       "spacing-mm", po::value(&spacing_mm)->default_value(spacing_mm), "strip spacing")(
       "skip", po::value(&skip), "strips to leave out (0-based), comma separated")(
       "max-strips", po::value(&max_strips)->default_value(max_strips),
-      "the path ends after this many strips")("codec", po::value(&codec)->default_value(codec),
-                                              "FFV1 (lossless .mkv) or MJPG (.avi)");
+      "the path ends after this many strips")(
+      "dark", po::value(&dark)->value_name("FIRST,COUNT"),
+      "COUNT frames from frame FIRST (0-based) with the light off: a tenth of the brightness")(
+      "codec", po::value(&codec)->default_value(codec), "FFV1 (lossless .mkv) or MJPG (.avi)");
   po::variables_map vm;
   try {
     po::store(po::parse_command_line(argc, argv, desc), vm);
@@ -53,7 +56,7 @@ int main(int argc, char** argv) {
              "over a world, and its true coverage. Writes DIR/run.mkv (FFV1) or DIR/run.avi\n"
              "(MJPG), DIR/reference.png (the empty tray) and DIR/coverd.json (the view's\n"
              "camera.corners), and prints {frames, C_true, obstacle_share, video, reference,\n"
-             "config} as JSON on stdout.\n\n"
+             "config} as JSON on stdout. C_true is the whole path's, dark frames or not.\n\n"
           << desc << '\n';
       return 0;
     }
@@ -92,6 +95,17 @@ int main(int argc, char** argv) {
       }
       plan.skip.push_back(std::stoi(item));
     }
+    std::size_t dark_first = 0, dark_count = 0;
+    if (!dark.empty()) {
+      char* end = nullptr;
+      dark_first = std::strtoul(dark.c_str(), &end, 10);
+      if (*end == ',') dark_count = std::strtoul(end + 1, &end, 10);
+      if (*end != '\0' || dark_count == 0) {
+        std::cerr << "render-test-video: --dark takes FIRST,COUNT (two counts of frames), not '"
+                  << dark << "'\n";
+        return 2;
+      }
+    }
     const double radius = rs.robot_diameter_m / 2;
     const auto path = testing::strip_path(world, radius, plan);
     const testing::Truth truth = testing::true_coverage(world, radius, path, 512);
@@ -109,8 +123,9 @@ int main(int argc, char** argv) {
     cv::VideoWriter writer(video, cv::CAP_FFMPEG, fourcc, 25.0, {rs.frame_w, rs.frame_h});
     if (!writer.isOpened()) throw std::runtime_error("cannot write " + video);
     cv::Mat frame;
-    for (const auto& step : path) {
-      renderer.frame(step.position_m.x(), step.position_m.y(), frame);
+    for (std::size_t i = 0; i < path.size(); ++i) {
+      renderer.frame(path[i].position_m.x(), path[i].position_m.y(), frame);
+      if (i >= dark_first && i - dark_first < dark_count) frame *= 0.1;
       writer.write(frame);
     }
     writer.release();

@@ -17,6 +17,7 @@ TEST(CameraConfig, Defaults) {
   const Config c = parse_config(json::object(), "c.json");
   EXPECT_EQ(c.camera.threshold, 127);
   EXPECT_EQ(c.camera.polarity, CameraPolarity::absolute);
+  EXPECT_DOUBLE_EQ(c.camera.max_change_percent, 10.0);
   EXPECT_EQ(c.camera.width, 640);
   EXPECT_EQ(c.camera.height, 480);
   EXPECT_DOUBLE_EQ(c.camera.fps, 25.0);
@@ -30,11 +31,12 @@ TEST(CameraConfig, EveryCameraKeyIsRead) {
   const Config c = parse_config(json::parse(R"({"camera": {
       "source": "v4l2:/dev/video1", "corners": [[1, 2], [30, 2], [30, 40], [1, 40]],
       "map_size": [300, 200], "reference": "/var/lib/coverd/ref.png", "threshold": 90,
-      "polarity": "darker", "width": 1280, "height": 720, "fps": 30, "pixel_format": "MJPG",
+      "polarity": "darker", "max_change_percent": 35.5, "width": 1280, "height": 720, "fps": 30, "pixel_format": "MJPG",
       "read_timeout_ms": 500, "retry_ms": 250}})"),
                                 "c.json");
   EXPECT_EQ(c.camera.threshold, 90);
   EXPECT_EQ(c.camera.polarity, CameraPolarity::darker);
+  EXPECT_DOUBLE_EQ(c.camera.max_change_percent, 35.5);
   EXPECT_EQ(c.camera.width, 1280);
   EXPECT_EQ(c.camera.height, 720);
   EXPECT_DOUBLE_EQ(c.camera.fps, 30);
@@ -46,6 +48,7 @@ TEST(CameraConfig, EveryCameraKeyIsRead) {
   EXPECT_EQ(s.map_h, 200);
   EXPECT_EQ(s.threshold, 90);
   EXPECT_EQ(s.polarity, CameraPolarity::darker);
+  EXPECT_DOUBLE_EQ(s.max_change_percent, 35.5);
   EXPECT_DOUBLE_EQ(s.corners[2].y(), 40);
 }
 
@@ -60,6 +63,9 @@ TEST(CameraConfig, BadValuesNameTheirKey) {
       {R"({"camera": {"threshold": "127"}})", "camera.threshold"},
       {R"({"camera": {"polarity": "both"}})", "camera.polarity"},
       {R"({"camera": {"polarity": 1}})", "camera.polarity"},
+      {R"({"camera": {"max_change_percent": 0}})", "camera.max_change_percent"},
+      {R"({"camera": {"max_change_percent": 101}})", "camera.max_change_percent"},
+      {R"({"camera": {"max_change_percent": "10"}})", "camera.max_change_percent"},
       {R"({"camera": {"width": 0}})", "camera.width"},
       {R"({"camera": {"fps": 0}})", "camera.fps"},
       {R"({"camera": {"pixel_format": "RGB3"}})", "camera.pixel_format"},

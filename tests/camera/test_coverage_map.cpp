@@ -181,6 +181,90 @@ TEST(CoverageMap, FindsTheRobotAfterAJumpAndASecondThingWithinAStripeCycle) {
   EXPECT_EQ(cv::countNonZero(fast.covered() != slow.covered()), 0);
 }
 
+// A light switched off mid-run: the whole floor differs from the reference. ORed in, the frame
+// would cover the tray for good; it is left out whole, cheaply, by both pipelines, and the robot
+// is mapped again once the light is back.
+TEST(CoverageMap, AFrameThatDiffersAlmostEverywhereIsLeftOutWhole) {
+  const config::World world = config::paper_tray();
+  RenderSettings rs;
+  rs.corners = testing::view("oblique");
+  Renderer renderer(world, rs);
+  const cv::Mat reference = renderer.reference();
+  MapSettings s;
+  s.corners = rs.corners;
+  CoverageMap fast(s, reference);
+  BaselineMap slow(s, reference);
+  for (int i = 0; i < 10; ++i) {
+    const cv::Mat f = renderer.frame(0.1 + 0.01 * i, 0.1);
+    ASSERT_TRUE(fast.add_frame(f));
+    ASSERT_TRUE(slow.add_frame(f));
+  }
+  const std::size_t covered = fast.areas().covered_px;
+  const cv::Mat before = fast.covered().clone();
+  ASSERT_GT(covered, 1000u);
+
+  const cv::Mat dark(reference.size(), CV_8UC3, cv::Scalar(5, 5, 5));
+  const std::size_t map_px = static_cast<std::size_t>(s.map_w) * s.map_h;
+  EXPECT_FALSE(fast.add_frame(dark));
+  EXPECT_FALSE(slow.add_frame(dark));
+  EXPECT_EQ(fast.areas().covered_px, covered);
+  EXPECT_EQ(cv::countNonZero(fast.covered() != before), 0);
+  EXPECT_EQ(cv::countNonZero(fast.covered() != slow.covered()), 0);
+  EXPECT_EQ(fast.frames(), 10u);
+  EXPECT_EQ(fast.rejected_frames(), 1u);
+  // The window grew in doubling steps and stopped past the limit (10 %): 28 % of the map.
+  EXPECT_LT(fast.examined_px(), map_px / 2) << fast.examined_px();
+  EXPECT_FALSE(fast.add_frame(dark));  // from the same window again
+  EXPECT_EQ(fast.rejected_frames(), 2u);
+
+  for (int i = 10; i < 20; ++i) {
+    const cv::Mat f = renderer.frame(0.1 + 0.01 * i, 0.1);
+    EXPECT_TRUE(fast.add_frame(f));
+    EXPECT_TRUE(slow.add_frame(f));
+  }
+  EXPECT_GT(fast.areas().covered_px, covered);
+  EXPECT_EQ(cv::countNonZero(fast.covered() != slow.covered()), 0);
+  EXPECT_EQ(fast.areas().covered_px, slow.areas().covered_px);
+
+  // A first frame that differs everywhere is left out too (the map scans it whole).
+  CoverageMap fresh(s, reference);
+  EXPECT_FALSE(fresh.add_frame(dark));
+  EXPECT_EQ(fresh.areas().covered_px, 0u);
+  EXPECT_EQ(fresh.frames(), 0u);
+
+  // At 100 % nothing is left out: the dark frame covers the whole floor.
+  MapSettings all = s;
+  all.max_change_percent = 100;
+  CoverageMap lax(all, reference);
+  EXPECT_TRUE(lax.add_frame(renderer.frame(0.1, 0.1)));
+  EXPECT_TRUE(lax.add_frame(dark));
+  EXPECT_GT(lax.areas().coverage_percent, 95.0);
+}
+
+// Just under the limit a change is taken, just over it left out: the limit is the setting's.
+TEST(CoverageMap, TheLimitIsMaxChangePercentOfTheMap) {
+  cv::Mat reference(480, 640, CV_8UC3, cv::Scalar(200, 200, 200));
+  MapSettings s;
+  s.corners = {Eigen::Vector2d{0, 0}, {639, 0}, {639, 479}, {0, 479}};
+  s.map_w = 640;
+  s.map_h = 480;
+  s.max_change_percent = 25;
+  EXPECT_EQ(change_limit_px(s), 640u * 480u / 4);
+  cv::Mat under = reference.clone();
+  under(cv::Rect(0, 0, 640, 110)).setTo(cv::Scalar(0, 0, 0));  // 22.9 % of the map
+  cv::Mat over = reference.clone();
+  over(cv::Rect(0, 0, 640, 130)).setTo(cv::Scalar(0, 0, 0));  // 27.1 %
+  CoverageMap a(s, reference);
+  EXPECT_TRUE(a.add_frame(under));
+  EXPECT_EQ(a.areas().covered_px, 640u * 110u);
+  CoverageMap b(s, reference);
+  EXPECT_FALSE(b.add_frame(over));
+  EXPECT_EQ(b.areas().covered_px, 0u);
+  BaselineMap c(s, reference);
+  EXPECT_TRUE(c.add_frame(under));
+  EXPECT_FALSE(c.add_frame(over));
+}
+
 TEST(CoverageMap, ClearForgetsCoverageButNotObstacles) {
   const config::World world = config::paper_tray();
   RenderSettings rs;
@@ -207,6 +291,11 @@ TEST(CoverageMap, RejectsBadSettingsAndFrames) {
   zero.map_w = 0;
   EXPECT_THROW(CoverageMap(zero, reference), std::invalid_argument);
   EXPECT_NE(settings_problem(zero, 640, 480).find("map size"), std::string::npos);
+  for (const double pct : {0.0, -1.0, 100.5}) {
+    MapSettings change = s;
+    change.max_change_percent = pct;
+    EXPECT_NE(settings_problem(change, 640, 480).find("largest change"), std::string::npos);
+  }
   MapSettings outside = s;
   outside.corners[2] = {700, 20};
   EXPECT_NE(settings_problem(outside, 640, 480).find("outside the 640 x 480 frame"),

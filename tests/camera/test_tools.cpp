@@ -140,6 +140,42 @@ TEST(MeasureTool, MeasuresARenderedRunAndBenchesIt) {
   EXPECT_DOUBLE_EQ(f["C"].get<double>(), f["baseline_C"].get<double>());
 }
 
+// A recording in which the light goes off for a while: those frames differ from the reference
+// everywhere. They are left out and counted, so C is the robot's path's without them; with the
+// guard off (camera.max_change_percent 100) they would cover the whole floor.
+TEST(MeasureTool, FramesWithTheLightOffAreLeftOutAndCounted) {
+  TempDir dir;
+  auto made = testing::run({kRender, "--out", dir / "run", "--codec", "MJPG", "--view", "corner",
+                            "--step-mm", "12", "--max-strips", "3", "--dark", "40,15"});
+  ASSERT_EQ(made.code, 0) << made.err;
+  const json truth = json::parse(made.out);
+  const std::string video = truth["video"], reference = truth["reference"];
+  auto measure_with = [&](const std::string& name, double max_change) {
+    json config = json::parse(std::ifstream(truth["config"].get<std::string>()));
+    config["camera"]["max_change_percent"] = max_change;
+    write_text(dir / name, config.dump());
+    auto r = testing::run({kCoverd, "measure", "--video", video, "--reference", reference,
+                           "--config", dir / name, "--json"});
+    EXPECT_EQ(r.code, 0) << r.err;
+    return r.code == 0 ? json::parse(r.out) : json();
+  };
+  const json guarded = measure_with("guarded.json", 10);
+  ASSERT_FALSE(guarded.is_null());
+  EXPECT_EQ(guarded["frames"].get<int>(), truth["frames"].get<int>());
+  EXPECT_EQ(guarded["rejected_frames"].get<int>(), 15);
+  // The path's coverage less what the robot swept in the dark (15 of its frames, 18 cm).
+  EXPECT_LT(guarded["C"].get<double>(), truth["C_true"].get<double>());
+  EXPECT_GT(guarded["C"].get<double>(), truth["C_true"].get<double>() - 5.0);
+  const json lax = measure_with("lax.json", 100);
+  ASSERT_FALSE(lax.is_null());
+  EXPECT_EQ(lax["rejected_frames"].get<int>(), 0);
+  EXPECT_GT(lax["C"].get<double>(), 95.0);
+
+  auto human = testing::run({kCoverd, "measure", "--video", video, "--reference", reference,
+                             "--config", dir / "guarded.json"});
+  EXPECT_NE(human.out.find("left out 15 frames"), std::string::npos) << human.out;
+}
+
 struct BadInput {
   std::string what;
   int code;

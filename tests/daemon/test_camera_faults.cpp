@@ -141,6 +141,68 @@ TEST(CameraFaults, AVideoThatEndsMarksCStaleTheRunGoesOnAndTheCameraComesBackWit
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
 }
 
+// The light goes off for a second mid-run (the recording's frames 30 to 54 at a tenth of the
+// brightness): those frames would cover the whole floor. The camera is reported down, naming
+// camera.max_change_percent, C stays the robot's (frozen and stale meanwhile), and the camera is
+// up again with the light.
+TEST(CameraFaults, TheLightGoingOffIsNoCoverageTheCameraIsDownMeanwhile) {
+  TempDir dir;
+  const auto made = run({kRenderVideo, "--out", dir / "video", "--codec", "MJPG", "--view",
+                         "corner", "--max-strips", "2", "--step-mm", "20", "--dark", "30,25"});
+  ASSERT_EQ(made.code, 0) << made.err;
+  const json video = json::parse(made.out);
+  DaemonSetup setup;
+  setup.clock = "realtime";
+  setup.speedup = 4;
+  setup.camera = "file:" + video["video"].get<std::string>();
+  setup.extra = {{"camera",
+                  {{"corners", read_json(video["config"])["camera"]["corners"]},
+                   {"reference", video["reference"]}}}};
+  Daemon daemon(write_config(dir, setup), dir / "control.sock");
+  ASSERT_TRUE(daemon.running);
+  RpcClient client(daemon.socket);
+  ASSERT_EQ(error_code(client.call("subscribe", {{"topics", {"metrics", "run", "link"}}})), 0);
+  wait_serial_up(client);
+  const std::string id = start_run(client);
+  ASSERT_FALSE(id.empty());
+  std::optional<std::string> dark_message;
+  bool up_after = false;
+  double max_c = 0;
+  int stale_while_dark = 0;
+  std::optional<json> end;
+  while (!end) {
+    auto e = client.next(std::chrono::seconds(30));
+    ASSERT_TRUE(e) << "the run did not end";
+    if (!e->contains("method")) continue;
+    const json& p = (*e)["params"];
+    if ((*e)["method"] == "link" && p["link"] == "camera") {
+      const std::string message = p.value("message", "");
+      if (p["state"] == "down" && !dark_message &&
+          message.find("camera.max_change_percent") != std::string::npos)
+        dark_message = message;
+      if (p["state"] == "up" && dark_message) up_after = true;
+    }
+    if ((*e)["method"] == "metrics" && p["run"] == id && p["C"].is_number()) {
+      max_c = std::max(max_c, p["C"].get<double>());
+      if (dark_message && !up_after && p["C_stale"] == true) ++stale_while_dark;
+    }
+    if ((*e)["method"] == "run" && p["run"] == id && p["state"] != "started") end = p;
+  }
+  ASSERT_TRUE(dark_message) << "no camera down event naming camera.max_change_percent";
+  EXPECT_NE(dark_message->find("a light switched on or off"), std::string::npos) << *dark_message;
+  EXPECT_TRUE(up_after) << "the camera was not up again when the light came back";
+  EXPECT_GE(stale_while_dark, 1);
+  // Two strips of the tray, less the dark second: far from the whole floor the dark frames show.
+  EXPECT_LT(max_c, video["C_true"].get<double>() + 1.0);
+  const json summary = read_json(dir / ("runs/" + id + "/summary.json"));
+  ASSERT_TRUE(summary["C"].is_number()) << summary.dump();
+  EXPECT_LT(summary["C"].get<double>(), video["C_true"].get<double>() + 1.0) << summary.dump();
+  EXPECT_GT(summary["camera_down_s"].get<double>(), 0.5) << summary.dump();
+  std::printf("light off: C at most %.2f %% (the path's %.2f %%), camera down %.1f s\n", max_c,
+              video["C_true"].get<double>(), summary["camera_down_s"].get<double>());
+  EXPECT_EQ(daemon.stop(SIGTERM), 0);
+}
+
 // A run whose camera cannot begin its map (no reference configured, and no frame to take one
 // from) fails, and its record has no C: not the C the run before it ended with.
 TEST(CameraFaults, ARunWhoseMapCannotBeginHasNoCNotTheLastRuns) {
