@@ -144,8 +144,7 @@ TEST(LinkEmulator, NoisyLineTwoMinuteDriveCompletesAndOdometryNeverJumps) {
   khepera::DriverOptions options;
   // Long enough that the emulator's thread, descheduled on a loaded machine (CI runs four tests
   // at once on two cores), is not taken for a lost reply: at 20 ms, one run in three under such
-  // load failed moves that the line's faults alone never fail, and the odometry drifted off the
-  // truth (0.14 to 0.59 m; see the closing note of this change). A dropped reply costs this much.
+  // load failed moves that the line's faults alone never fail. A dropped reply costs this much.
   options.timeout = 60ms;
   options.down_after_failures = 50;
   rig.start(options);
@@ -169,10 +168,15 @@ TEST(LinkEmulator, NoisyLineTwoMinuteDriveCompletesAndOdometryNeverJumps) {
   int failed_moves = 0;
   int moves_done = 0;
   auto drive = [&]() -> asio::awaitable<int> {
-    // Out and back along the middle of the tray, turning to absolute headings on odometry.
+    // Out and back along the middle of the tray between x = 0.20 and 0.50, to absolute headings
+    // and ends on odometry. (Driving a fixed 0.30 m each way, every failed move shifted the
+    // swing by what it left undone, until the robot reached a wall: its wheels slipped there,
+    // and the odometry drifted 0.14 to 0.59 m off the truth.)
     double heading = 0.0;
     while (rig.emulator.truth().time_s < 120.0) {
-      if (co_await khepera::drive_straight(*rig.driver, odometry, 0.30, moves)) ++failed_moves;
+      const double x = odometry.pose().position_m.x();
+      const double to_go = heading == 0.0 ? 0.50 - x : x - 0.20;
+      if (co_await khepera::drive_straight(*rig.driver, odometry, to_go, moves)) ++failed_moves;
       heading = heading == 0.0 ? std::numbers::pi : 0.0;
       const double turn = std::remainder(heading - odometry.pose().theta_rad, 2 * std::numbers::pi);
       if (co_await khepera::turn_in_place(*rig.driver, odometry, turn, moves)) ++failed_moves;
