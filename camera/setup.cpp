@@ -7,14 +7,19 @@
 
 namespace coverd::camera {
 
-MapSettings map_settings(const config::Config& config) {
+MapSettings map_settings(const config::Config& config,
+                         const std::optional<Corners>& default_corners) {
   const auto& cam = config.camera;
-  if (!cam.corners)
+  if (!cam.corners && !default_corners)
     throw config::InputError(config.source.string(), "camera.corners",
                              "required: the 4 pixel points [[x0, y0], [x1, y1], [x2, y2], "
                              "[x3, y3]] of the arena corners (0,0), (1,0), (1,1), (0,1)");
   MapSettings s;
-  for (std::size_t i = 0; i < 4; ++i) s.corners[i] = {(*cam.corners)[i][0], (*cam.corners)[i][1]};
+  if (cam.corners) {
+    for (std::size_t i = 0; i < 4; ++i) s.corners[i] = {(*cam.corners)[i][0], (*cam.corners)[i][1]};
+  } else {
+    s.corners = *default_corners;
+  }
   s.map_w = cam.map_size[0];
   s.map_h = cam.map_size[1];
   s.threshold = cam.threshold;

@@ -4,6 +4,7 @@
 // bench camera and the daemon's camera thread.
 
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 
 #include "camera/coverage_map.hpp"
@@ -11,9 +12,11 @@
 
 namespace coverd::camera {
 
-// The map settings of `config` (camera.corners, map_size, threshold, polarity). Throws
-// config::InputError naming camera.corners when they are absent.
-MapSettings map_settings(const config::Config& config);
+// The map settings of `config` (camera.corners, map_size, threshold, polarity,
+// max_change_percent). Without camera.corners, `default_corners` (the rendered camera's view);
+// without those either, throws config::InputError naming camera.corners.
+MapSettings map_settings(const config::Config& config,
+                         const std::optional<Corners>& default_corners = std::nullopt);
 
 // Throws config::InputError naming the config file and the key at fault when `settings` cannot
 // map frames of `frame` size (camera.corners, camera.map_size, camera.threshold).

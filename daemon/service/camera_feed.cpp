@@ -24,18 +24,11 @@ std::error_code unavailable() {
   return std::make_error_code(std::errc::no_such_device);
 }
 
+// The rendered camera has a built-in view; a real one needs camera.corners (this throws without).
 camera::MapSettings settings_for(const CameraFeedOptions& o, bool sim) {
-  if (sim && !o.config.camera.corners) {
-    camera::MapSettings s;
-    s.corners = camera::default_corners(o.config.camera.width, o.config.camera.height);
-    s.map_w = o.config.camera.map_size[0];
-    s.map_h = o.config.camera.map_size[1];
-    s.threshold = o.config.camera.threshold;
-    s.polarity = o.config.camera.polarity;
-    s.max_change_percent = o.config.camera.max_change_percent;
-    return s;
-  }
-  return camera::map_settings(o.config);  // throws when camera.corners is absent
+  const auto& cam = o.config.camera;
+  return camera::map_settings(
+      o.config, sim ? std::optional(camera::default_corners(cam.width, cam.height)) : std::nullopt);
 }
 
 // CoverageMap wants a BGR reference; a greyscale camera's frame becomes grey BGR (no obstacles).
