@@ -93,6 +93,16 @@ std::vector<std::string> config_warnings(const Loaded& loaded) {
       out.push_back("camera.source: there is no " + path +
                     " now; the camera is reported down and tried again every camera.retry_ms");
   }
+  // The token gives start and stop over HTTP, past the socket's group rule.
+  namespace fs = std::filesystem;
+  std::error_code mode_ec;
+  const fs::perms mode =
+      c.source.empty() ? fs::perms::none : fs::status(c.source, mode_ec).permissions();
+  if (!c.http.token.empty() && !mode_ec && (mode & fs::perms::others_read) != fs::perms::none)
+    out.push_back("http.token: " + c.source.string() +
+                  " is readable by every local user, and the token lets anyone who holds it "
+                  "start and stop runs: chmod o-r it (the tmpfiles.d entry makes "
+                  "/etc/coverd/coverd.json 0640 root:coverd)");
   if (c.serial.device == "emulator") return out;
   if (std::error_code ec; !std::filesystem::exists(c.serial.device, ec))
     out.push_back("serial.device: there is no " + c.serial.device +

@@ -254,6 +254,20 @@ TEST(DaemonCli, CheckConfigExitsZeroOrTwo) {
       << r.err;
   EXPECT_NE(r.err.find("camera.source: there is no " + (dir / "run.avi")), std::string::npos)
       << r.err;
+  // An HTTP token in a file every local user may read: valid, and said; not once it is not.
+  DaemonSetup token;
+  token.extra = {{"http", {{"listen", "127.0.0.1:0"}, {"token", "abcdefghijklmnopqrst"}}}};
+  const std::string token_config = write_config(dir, token);
+  fs::permissions(token_config, fs::perms(0644));
+  r = run({kCoverd, "daemon", "--check-config", token_config});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("http.token: " + token_config + " is readable by every local user"),
+            std::string::npos)
+      << r.err;
+  fs::permissions(token_config, fs::perms(0640));
+  r = run({kCoverd, "daemon", "--check-config", token_config});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("http.token"), std::string::npos) << r.err;
   r = run({kCoverd, "daemon"});
   EXPECT_EQ(r.code, 2);
 }

@@ -98,6 +98,33 @@ TEST(SystemdUnits, SysusersEntryIsValid) {
   EXPECT_NE(r.err.find("coverd"), std::string::npos) << r.err;
 }
 
+// In a tree of its own: sysusers makes the coverd user, then tmpfiles its records folder, and
+// hides the configuration (which may hold http.token) from other users.
+TEST(SystemdUnits, TmpfilesMakeTheRecordsAndHideTheConfiguration) {
+  const std::string sysusers = "/usr/bin/systemd-sysusers", tmpfiles = "/usr/bin/systemd-tmpfiles";
+  if (::access(sysusers.c_str(), X_OK) != 0 || ::access(tmpfiles.c_str(), X_OK) != 0)
+    GTEST_SKIP() << "systemd-sysusers or systemd-tmpfiles is absent";
+  const fs::path root =
+      fs::temp_directory_path() / ("coverd-tmpfiles-" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root / "etc/coverd");
+  std::ofstream(root / "etc/coverd/coverd.json") << "{}\n";
+  fs::permissions(root / "etc/coverd/coverd.json", fs::perms(0644));
+  const auto users =
+      run({sysusers, "--root=" + root.string(), (kUnits / "coverd.sysusers").string()});
+  const auto files =
+      run({tmpfiles, "--create", "--root=" + root.string(), (kUnits / "coverd.tmpfiles").string()});
+  const auto config_mode = fs::status(root / "etc/coverd/coverd.json").permissions();
+  const bool runs = fs::is_directory(root / "var/lib/coverd/runs");
+  const auto runs_mode = fs::status(root / "var/lib/coverd/runs").permissions();
+  fs::remove_all(root);
+  ASSERT_EQ(users.code, 0) << users.err;
+  ASSERT_EQ(files.code, 0) << files.err;
+  EXPECT_EQ(config_mode, fs::perms(0640));
+  EXPECT_TRUE(runs);
+  EXPECT_EQ(runs_mode, fs::perms(0750));
+}
+
 // systemd/'s part of cmake --install, at a prefix of its own (its own install script: the build
 // tree's install manifest is left alone): the units name the binary, the configuration and the
 // documentation where they go.
