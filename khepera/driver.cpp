@@ -30,6 +30,26 @@ struct BusyGuard {
 
 }  // namespace
 
+DriverStats operator-(const DriverStats& now, const DriverStats& then) {
+  DriverStats d;
+  d.commands = now.commands - then.commands;
+  d.attempts = now.attempts - then.attempts;
+  d.retries = now.retries - then.retries;
+  d.timeouts = now.timeouts - then.timeouts;
+  d.stale_lines = now.stale_lines - then.stale_lines;
+  d.syncs = now.syncs - then.syncs;
+  d.bad_replies = now.bad_replies - then.bad_replies;
+  d.failures = now.failures - then.failures;
+  d.confirm_reads = now.confirm_reads - then.confirm_reads;
+  d.rejected_encoder_reads = now.rejected_encoder_reads - then.rejected_encoder_reads;
+  d.resets_detected = now.resets_detected - then.resets_detected;
+  d.link_downs = now.link_downs - then.link_downs;
+  d.connects = now.connects - then.connects;
+  d.bytes_sent = now.bytes_sent - then.bytes_sent;
+  d.bytes_received = now.bytes_received - then.bytes_received;
+  return d;
+}
+
 Driver::Driver(asio::any_io_executor ex, std::unique_ptr<LinkOpener> opener, DriverOptions options)
     : ex_(std::move(ex)), opener_(std::move(opener)), options_(options), timer_(ex_) {}
 

@@ -54,6 +54,10 @@ struct DriverStats {
   std::uint64_t bytes_received = 0;
 };
 
+// The counts of `now` since `then` (an earlier copy of the same driver's), member by member: a
+// run's own, from the daemon's totals at its start and end.
+DriverStats operator-(const DriverStats& now, const DriverStats& then);
+
 struct EncoderReading {
   std::array<std::int32_t, 2> counts{};  // left, right
   // The counters are not continuous with the previous reading (first reading, a reconnect,

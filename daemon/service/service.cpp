@@ -416,7 +416,7 @@ void Service::on_run_end(const RunEnd& end) {
     summary["camera_down_s"] =
         run.camera_down_s +
         (run.camera_down_since_s ? std::max(0.0, end.t_s - *run.camera_down_since_s) : 0.0);
-  summary["link"] = link_stats_json(driver_->stats());
+  summary["link"] = link_stats_json(driver_->stats() - run.link_at_start);  // this run's
   summary["pauses"] = end.pauses;
   summary["paused_s"] = end.paused_s;
   if (!run.records_errors.empty()) summary["records_error"] = run.records_errors;

@@ -103,6 +103,7 @@ class Service final : public RequestHandler {
     // when the open one began.
     double camera_down_s = 0.0;
     std::optional<double> camera_down_since_s;
+    khepera::DriverStats link_at_start;  // the driver's totals when the run began
   };
 
   // A run that has ended and waits for its map.png, which the camera thread writes, before

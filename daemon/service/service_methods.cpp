@@ -180,6 +180,7 @@ std::optional<rpc::Error> Service::start_run(const std::string& name, std::strin
   }
   ActiveRun run;
   run.name = name;
+  run.link_at_start = driver_->stats();
   run.started_at = utc_timestamp();
   std::string detail;
   const json first = {{"started_at", run.started_at},

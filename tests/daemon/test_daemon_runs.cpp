@@ -235,8 +235,10 @@ TEST(DaemonRun, EveryReplayRunStartsWhereTheWorldPutsTheRobot) {
   ASSERT_TRUE(d.ready);
   ASSERT_EQ(error_code(d.client.call("subscribe", {{"topics", {"run"}}})), 0);
   std::vector<std::vector<json>> traces;
+  std::vector<std::string> ids;
   for (int k = 0; k < 2; ++k) {
     const std::string run = start_run(d.client);
+    ids.push_back(run);
     ASSERT_FALSE(run.empty());
     std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // into the first strip
     ASSERT_EQ(error_code(d.client.call("stop")), 0);
@@ -260,6 +262,18 @@ TEST(DaemonRun, EveryReplayRunStartsWhereTheWorldPutsTheRobot) {
   EXPECT_LT(traces[1].front()["t_s"].get<double>(), 1.0);
   EXPECT_GT(traces[1].front()["emulator_s"].get<double>(),
             traces[0].back()["emulator_s"].get<double>());
+  // Each summary counts its own run's link traffic, not the daemon's since it started: the two
+  // fit in the daemon's total, and the connection made before either is in neither.
+  const json total = d.client.call("status")["result"]["link"]["serial"]["stats"];
+  std::uint64_t commands = 0;
+  for (const auto& id : ids) {
+    const json link = read_json(d.dir / ("runs/" + id + "/summary.json"))["link"];
+    EXPECT_GT(link["commands"].get<std::uint64_t>(), 10u) << link.dump();
+    EXPECT_EQ(link["connects"], 0) << link.dump();
+    commands += link["commands"].get<std::uint64_t>();
+  }
+  EXPECT_LE(commands, total["commands"].get<std::uint64_t>()) << total.dump();
+  EXPECT_GE(total["connects"].get<std::uint64_t>(), 1u) << total.dump();
   EXPECT_EQ(d.daemon.stop(SIGTERM), 0);
 }
 
