@@ -123,8 +123,15 @@ TEST(DaemonRun, WithoutACameraOrAWorldARealRobotsRunHasNoDm) {
     ++seen;
   }
   EXPECT_GT(seen, 0);
+  // The run may end between its fifth metrics event and the stop: "no run", then its end event.
   if (!ended) {
-    ASSERT_EQ(error_code(client.call("stop")), 0);
+    const int code = error_code(client.call("stop"));
+    ASSERT_TRUE(code == 0 || code == -32002) << code;
+    while (code != 0 && !ended) {
+      auto e = client.next_event("run", std::chrono::seconds(10));
+      ASSERT_TRUE(e) << "the run neither stopped nor ended";
+      ended = (*e)["params"]["run"] == run && (*e)["params"]["state"] != "started";
+    }
   }
   EXPECT_TRUE(read_json(dir / "runs/" + run + "/summary.json")["D_m"].is_null());
   EXPECT_EQ(daemon.stop(SIGTERM), 0);
