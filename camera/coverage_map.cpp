@@ -37,6 +37,7 @@ std::string settings_problem(const MapSettings& s, int frame_w, int frame_h) {
     return "the largest change must be more than 0 and at most 100 percent of the map, not " +
            std::to_string(s.max_change_percent);
   if (auto why = quad_problem(s.corners)) return *why;
+  if (frame_w == 0 && frame_h == 0) return {};
   for (std::size_t i = 0; i < s.corners.size(); ++i) {
     const auto& p = s.corners[i];
     if (p.x() < 0 || p.y() < 0 || p.x() > frame_w - 1 || p.y() > frame_h - 1)

@@ -67,7 +67,8 @@ inline bool is_red(std::uint8_t b, std::uint8_t g, std::uint8_t r) {
 
 // Why `s` cannot make a map for frames of frame_w x frame_h (map size out of 1..8192, corners
 // not a convex quadrilateral, a corner outside the frame, threshold out of 0..254,
-// max_change_percent out of (0, 100]), or "".
+// max_change_percent out of (0, 100]), or "". A frame size of 0 x 0 is one not known yet: all
+// but the corners' place in the frame is checked.
 std::string settings_problem(const MapSettings& s, int frame_w, int frame_h);
 
 // The most map pixels a frame may differ over and still be mapped: max_change_percent of the map.

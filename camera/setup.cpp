@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "config/error.hpp"
 
@@ -36,6 +37,20 @@ void check_map_settings(const MapSettings& s, cv::Size frame, const config::Conf
   if (why.rfind("the threshold", 0) == 0) key = "camera.threshold";
   if (why.rfind("the largest change", 0) == 0) key = "camera.max_change_percent";
   throw config::InputError(config.source.string(), key, why);
+}
+
+cv::Size video_frame_size(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return {};
+  try {
+    cv::VideoCapture video(path, cv::CAP_FFMPEG);
+    if (!video.isOpened()) return {};
+    const cv::Size size(static_cast<int>(video.get(cv::CAP_PROP_FRAME_WIDTH)),
+                        static_cast<int>(video.get(cv::CAP_PROP_FRAME_HEIGHT)));
+    return size.width > 0 && size.height > 0 ? size : cv::Size();
+  } catch (const cv::Exception&) {
+    return {};
+  }
 }
 
 cv::Mat load_reference(const std::string& path) {

@@ -19,8 +19,13 @@ MapSettings map_settings(const config::Config& config,
                          const std::optional<Corners>& default_corners = std::nullopt);
 
 // Throws config::InputError naming the config file and the key at fault when `settings` cannot
-// map frames of `frame` size (camera.corners, camera.map_size, camera.threshold).
+// map frames of `frame` size (camera.corners, camera.map_size, camera.threshold); an empty
+// `frame` is a size not known yet (settings_problem).
 void check_map_settings(const MapSettings& settings, cv::Size frame, const config::Config& config);
+
+// The frame size of the video file at `path` as its container says, or an empty size when there
+// is no such file or it does not open as a video (the camera thread says why, when it reads it).
+cv::Size video_frame_size(const std::string& path);
 
 // What coverd measure and coverd bench camera read: the configuration (camera.corners required)
 // and the reference image. Throws config::InputError. The settings are checked against the frame

@@ -57,17 +57,13 @@ CameraFeed::CameraFeed(asio::any_io_executor ex, CameraFeedOptions options)
   file_ = cam.source.rfind("file:", 0) == 0;
   const bool v4l2 = cam.source.rfind("v4l2:", 0) == 0;
   const auto settings = settings_for(options_, sim_);
-  // The rendered camera and a V4L2 one deliver camera.width x camera.height: the corners and
-  // the map are checked against that now, naming the key, not at the first run.
-  if (sim_ || v4l2) {
-    const std::string why = camera::settings_problem(settings, cam.width, cam.height);
-    if (!why.empty())
-      throw config::InputError(options_.config.source.string(),
-                               why.rfind("the map size", 0) == 0    ? "camera.map_size"
-                               : why.rfind("the threshold", 0) == 0 ? "camera.threshold"
-                                                                    : "camera.corners",
-                               why);
-  }
+  // The settings are checked now, naming the key, not at the first run: against the frame
+  // size where it is known (the rendered camera and a V4L2 one deliver camera.width x
+  // camera.height; a video file that is there has its own), else all but the corners' place.
+  cv::Size frame;
+  if (sim_ || v4l2) frame = {cam.width, cam.height};
+  if (file_) frame = camera::video_frame_size(cam.source.substr(5));
+  camera::check_map_settings(settings, frame, options_.config);
   if (!cam.reference.empty()) {
     try {
       file_reference_ = camera::load_reference(cam.reference);
@@ -76,14 +72,16 @@ CameraFeed::CameraFeed(asio::any_io_executor ex, CameraFeedOptions options)
     }
     camera::check_map_settings(settings, file_reference_.size(), options_.config);
     // A camera delivers camera.width x camera.height (V4l2Source refuses anything else), as the
-    // renderer does: a reference of another size could map none of their frames.
+    // renderer does, and a video its own size: a reference of another size could map none of
+    // their frames.
     const cv::Size size = file_reference_.size();
-    if ((v4l2 || sim_) && (size.width != cam.width || size.height != cam.height))
-      throw config::InputError(options_.config.source.string(), "camera.reference",
-                               cam.reference + " is " + std::to_string(size.width) + " x " +
-                                   std::to_string(size.height) +
-                                   ", not the camera's camera.width x camera.height, " +
-                                   std::to_string(cam.width) + " x " + std::to_string(cam.height));
+    if (!frame.empty() && size != frame)
+      throw config::InputError(
+          options_.config.source.string(), "camera.reference",
+          cam.reference + " is " + std::to_string(size.width) + " x " +
+              std::to_string(size.height) + ", not " +
+              (file_ ? "the video's " : "the camera's camera.width x camera.height, ") +
+              std::to_string(frame.width) + " x " + std::to_string(frame.height));
   }
 }
 

@@ -47,7 +47,7 @@ constexpr const char* kDemoUsage =
     "whenever that falls two frames behind, so C differs by a few hundredths of a point at\n"
     "most from one run to the next; --speedup caps it at X robot seconds per wall second\n"
     "(default 20: the paper tray's run of about 4 robot minutes takes about 13 s; 0: no cap,\n"
-    "about 9 s).\n"
+    "about 5 s on two cores).\n"
     "Default world: the paper's 75 x 75 cm tray. Default --out: a new folder in the temporary\n"
     "directory ($TMPDIR or /tmp), coverd-demo-XXXXXX; the run record is a folder inside it.\n"
     "While it runs, 'coverctl --socket PATH status|tail|map --out PNG' works on the socket it\n"

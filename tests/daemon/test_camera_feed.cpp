@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "camera/renderer.hpp"
+#include "camera/setup.hpp"
 #include "config/builtin_world.hpp"
 #include "config/error.hpp"
 #include "config/world.hpp"
@@ -151,6 +152,49 @@ TEST(CameraFeed, ARealCamerasCornersLieInsideItsFrame) {
     EXPECT_NE(std::string(e.what()).find("outside the 640 x 480 frame"), std::string::npos)
         << e.what();
   }
+}
+
+// A video file's corners are checked at start too, without a reference: against the video's
+// own frame when the file is there, and for their shape when it is not yet. (They were only
+// checked against a reference, and every run then failed at its start.)
+TEST(CameraFeed, AVideoFilesCornersAreCheckedAtStartWithoutAReference) {
+  const fs::path dir = fs::temp_directory_path() / ("coverd-vid-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string video = (dir / "run.avi").string();
+  {
+    cv::VideoWriter w(video, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25,
+                      {320, 240});
+    for (int i = 0; i < 5; ++i) w.write(cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(128)));
+  }
+  ASSERT_EQ(camera::video_frame_size(video), cv::Size(320, 240));
+  EXPECT_TRUE(camera::video_frame_size((dir / "none.avi").string()).empty());
+  asio::io_context io(1);
+  const auto expect_refused = [&](const std::string& source, const std::array<double, 8>& c,
+                                  const std::string& words) {
+    CameraFeedOptions o;
+    o.config.source = "c.json";
+    o.config.camera.source = source;
+    o.config.camera.corners = std::array<std::array<double, 2>, 4>{
+        {{c[0], c[1]}, {c[2], c[3]}, {c[4], c[5]}, {c[6], c[7]}}};
+    try {
+      CameraFeed feed(io.get_executor(), o);
+      ADD_FAILURE() << source << ": corners taken";
+    } catch (const config::InputError& e) {
+      EXPECT_EQ(e.key(), "camera.corners") << e.what();
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  // x 600 lies outside the video's 320 x 240 (inside the default camera.width 640).
+  expect_refused("file:" + video, {10, 230, 600, 230, 310, 10, 10, 10}, "outside the 320 x 240");
+  // Crossed, for a video still to come.
+  expect_refused("file:" + (dir / "later.avi").string(), {10, 230, 310, 10, 310, 230, 10, 10},
+                 "convex");
+  CameraFeedOptions fine;
+  fine.config.camera.source = "file:" + video;
+  fine.config.camera.corners =
+      std::array<std::array<double, 2>, 4>{{{10, 230}, {310, 230}, {310, 10}, {10, 10}}};
+  EXPECT_NO_THROW(CameraFeed(io.get_executor(), fine));
+  fs::remove_all(dir);
 }
 
 // A camera delivers camera.width x camera.height, and so does the rendered one: a reference of
