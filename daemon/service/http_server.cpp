@@ -3,6 +3,7 @@
 #include <sys/random.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <boost/asio/post.hpp>
 #include <boost/asio/write.hpp>
@@ -267,7 +268,17 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
         co_await send(res);
         break;
       }
-      if (ec) break;  // closed, timed out or not HTTP
+      // A request that is not HTTP (a header line without a colon, a bad version...) is told so
+      // before the connection closes; one closed or timed out gets nothing.
+      if (ec && ec.category() == http::make_error_code(http::error::bad_version).category() &&
+          ec != http::error::end_of_stream && ec != http::error::partial_message) {
+        Response res{http::status::bad_request, 11};
+        text(res, "not an HTTP/1.1 request: " + ec.message() + "\n");
+        res.keep_alive(false);
+        co_await send(res);
+        break;
+      }
+      if (ec) break;  // closed or timed out
       ++server_->stats_.requests;
       Request req = parser.release();
       // Streams only for a request served (see refuse()), and while there is room for them;
@@ -297,6 +308,9 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
     } else if (const auto colon = host.rfind(':'); colon != std::string::npos) {
       host.resize(colon);
     }
+    // Host names are case-insensitive (RFC 3986): LOCALHOST is localhost.
+    std::transform(host.begin(), host.end(), host.begin(),
+                   [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
     boost::system::error_code ec;
     const auto address = asio::ip::make_address(host, ec);
     if (host == "localhost" || (!ec && address.is_loopback())) return {};
@@ -434,7 +448,9 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
     } else if (route == Route::session) {
       json_body(res, {{"control", authorised(req)}});
     } else if (!authorised(req)) {
-      res.result(http::status::forbidden);
+      // No token, or not the page's: 401, with the scheme it takes (RFC 6750).
+      res.result(http::status::unauthorized);
+      res.set(http::field::www_authenticate, "Bearer realm=\"coverd\"");
       json_body(res, error_body(rpc::make_error(
                          rpc::Code::not_allowed,
                          "start and stop need the page's token (Authorization: Bearer ...); "

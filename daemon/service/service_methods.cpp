@@ -440,8 +440,9 @@ std::string Service::metrics_text() const {
   x.sample("coverd_info", 1, {{"version", COVERD_VERSION}});
   x.family("coverd_run_active", "gauge", "1 while a coverage run is active.");
   x.sample("coverd_run_active", run_ ? 1 : 0);
-  const json& m = run_ && !run_->last_metrics.is_null() ? run_->last_metrics : last_metrics_;
-  // The figures of the active run, else of the last one; absent before any.
+  // The figures of the active run (absent until its first metrics: the last run's would be read
+  // as this one's), else of the last run; absent before any.
+  const json& m = run_ ? run_->last_metrics : last_metrics_;
   const auto figure = [&](const char* name, const char* key, const char* help) {
     x.family(name, "gauge", help);
     if (m.is_object() && m.contains(key) && m[key].is_number())

@@ -292,7 +292,8 @@ TEST_F(Http, StartAndStopNeedTheToken) {
         {"Authorization: Bearer wrong-token-0123456789"},
         {std::string("Authorization: Basic ") + kToken}}) {
     const HttpReply r = post("/api/start", headers);
-    EXPECT_EQ(r.status, 403);
+    EXPECT_EQ(r.status, 401);
+    EXPECT_EQ(r.header("www-authenticate"), "Bearer realm=\"coverd\"");
     EXPECT_EQ(json::parse(r.body)["error"]["code"], -32003);
   }
   EXPECT_EQ(get_json("/api/status")["state"], "idle");
@@ -308,7 +309,7 @@ TEST_F(Http, StartAndStopNeedTheToken) {
   const HttpReply again = post("/api/start", {kBearer});
   EXPECT_EQ(again.status, 409);
   EXPECT_EQ(json::parse(again.body)["error"]["code"], -32001);
-  EXPECT_EQ(post("/api/stop", {}).status, 403);
+  EXPECT_EQ(post("/api/stop", {}).status, 401);
   const HttpReply stopped = post("/api/stop", {kBearer});
   ASSERT_EQ(stopped.status, 200) << stopped.body;
   EXPECT_EQ(json::parse(stopped.body)["state"], "stopped");
@@ -467,6 +468,15 @@ TEST_F(Http, MetricsFollowThePrometheusTextFormat) {
 }
 
 TEST_F(Http, AnswersWhatItDoesNotServeWithTheRightStatus) {
+  // Not HTTP (a header line without its colon): 400, then the connection closes.
+  {
+    TcpSocket s(port_);
+    ASSERT_TRUE(s.send_all("GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nno colon here\r\n\r\n"));
+    std::string reply;
+    while (s.read_some(reply, std::chrono::seconds(5))) {
+    }
+    EXPECT_EQ(reply.rfind("HTTP/1.1 400 ", 0), 0u) << reply;
+  }
   EXPECT_EQ(http_get(port_, "/nothing").status, 404);
   EXPECT_EQ(http_get(port_, "/../etc/passwd").status, 404);
   const HttpReply post_page = post("/", {kBearer});
@@ -497,8 +507,8 @@ TEST_F(Http, AnswersWhatItDoesNotServeWithTheRightStatus) {
 // elsewhere that rebinds its own name to 127.0.0.1 reads nothing (status, map, events).
 TEST_F(Http, ALoopbackListenerServesOnlyLoopbackHostNames) {
   const std::string p = std::to_string(port_);
-  for (const std::string& host :
-       std::vector<std::string>{"127.0.0.1:" + p, "localhost:" + p, "[::1]:" + p, "127.0.0.1"})
+  for (const std::string& host : std::vector<std::string>{
+           "127.0.0.1:" + p, "localhost:" + p, "LocalHost:" + p, "[::1]:" + p, "127.0.0.1"})
     EXPECT_EQ(http_get(port_, "/api/status", {"Host: " + host}).status, 200) << host;
   for (const char* target : {"/api/status", "/events", "/map.png", "/metrics", "/"}) {
     const HttpReply r = http_get(port_, target, {"Host: attacker.example:" + p});
