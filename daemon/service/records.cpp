@@ -99,6 +99,11 @@ std::error_code JsonLines::append_line(std::string line) {
   return {};
 }
 
+std::error_code JsonLines::sync() {
+  if (fd_ && ::fdatasync(fd_.get()) != 0) return last_error();
+  return {};
+}
+
 std::error_code RunRecords::lock(std::string& detail) {
   std::error_code ec;
   fs::create_directories(dir_, ec);

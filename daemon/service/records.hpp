@@ -37,6 +37,9 @@ class JsonLines {
   // Adds the newline. On a failed or short write the file is cut back to its size before
   // the line, so that it never ends in part of one.
   std::error_code append_line(std::string line);
+  // Its lines on the disk (fdatasync): for the end of a run, before the summary that says the
+  // record is complete. Nothing to do when closed.
+  std::error_code sync();
   void close() { fd_.reset(); }
   explicit operator bool() const { return static_cast<bool>(fd_); }
 

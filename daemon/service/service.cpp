@@ -398,6 +398,17 @@ void Service::on_run_end(const RunEnd& end) {
   last_metrics_ = m;
   ++runs_ended_[state];
   record(run, run.files.metrics, m, "metrics.jsonl");
+  // On the disk before the summary (itself synced) says the record is complete: a power cut
+  // after the end would leave a "finished" run with short series.
+  for (auto [lines, file] : {std::pair{&run.files.metrics, "metrics.jsonl"},
+                             std::pair{&run.files.odometry, "odometry.jsonl"},
+                             std::pair{&run.files.trace, "trace.jsonl"}}) {
+    if (const auto ec = lines->sync()) {
+      const std::string path = (run.files.dir / file).string();
+      run.records_errors.push_back(records_error_entry(file, path, ec.message(), end.t_s));
+      records_error(run.id, path, "cannot sync " + std::string(file) + ": " + ec.message());
+    }
+  }
 
   json summary = m;
   summary.erase("seq");
