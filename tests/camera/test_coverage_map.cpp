@@ -134,13 +134,26 @@ TEST(CoverageMap, SameMapForLumaFramesAndEachPolarity) {
   }
 }
 
+// The paper's tray rendered in the oblique view, and map settings for that view.
+struct ObliqueTray {
+  ObliqueTray()
+      : renderer(config::paper_tray(), render_settings()), reference(renderer.reference()) {
+    settings.corners = testing::view("oblique");
+  }
+  static RenderSettings render_settings() {
+    RenderSettings rs;
+    rs.corners = testing::view("oblique");
+    return rs;
+  }
+  Renderer renderer;
+  cv::Mat reference;
+  MapSettings settings;
+};
+
 TEST(CoverageMap, LighterPolaritySeesNothingOfADarkRobot) {
-  const config::World world = config::paper_tray();
-  RenderSettings rs;
-  rs.corners = testing::view("oblique");
-  Renderer renderer(world, rs);
-  MapSettings s;
-  s.corners = rs.corners;
+  ObliqueTray tray;
+  Renderer& renderer = tray.renderer;
+  MapSettings s = tray.settings;
   s.polarity = Polarity::lighter;
   CoverageMap map(s, renderer.reference());
   for (int i = 0; i < 20; ++i) map.add_frame(renderer.frame(0.1 + 0.01 * i, 0.1));
@@ -154,15 +167,10 @@ TEST(CoverageMap, LighterPolaritySeesNothingOfADarkRobot) {
 // The robot carried across the tray, and a second dark thing appearing far from it: the window
 // loses nothing that stays in view.
 TEST(CoverageMap, FindsTheRobotAfterAJumpAndASecondThingWithinAStripeCycle) {
-  const config::World world = config::paper_tray();
-  RenderSettings rs;
-  rs.corners = testing::view("oblique");
-  Renderer renderer(world, rs);
-  const cv::Mat reference = renderer.reference();
-  MapSettings s;
-  s.corners = rs.corners;
-  CoverageMap fast(s, reference);
-  BaselineMap slow(s, reference);
+  ObliqueTray tray;
+  Renderer& renderer = tray.renderer;
+  CoverageMap fast(tray.settings, tray.reference);
+  BaselineMap slow(tray.settings, tray.reference);
   std::vector<Eigen::Vector2d> at = {{0.1, 0.1}, {0.11, 0.1}, {0.6, 0.42}, {0.61, 0.42}};
   for (const auto& p : at) {
     const cv::Mat f = renderer.frame(p.x(), p.y());
@@ -185,13 +193,10 @@ TEST(CoverageMap, FindsTheRobotAfterAJumpAndASecondThingWithinAStripeCycle) {
 // would cover the tray for good; it is left out whole, cheaply, by both pipelines, and the robot
 // is mapped again once the light is back.
 TEST(CoverageMap, AFrameThatDiffersAlmostEverywhereIsLeftOutWhole) {
-  const config::World world = config::paper_tray();
-  RenderSettings rs;
-  rs.corners = testing::view("oblique");
-  Renderer renderer(world, rs);
-  const cv::Mat reference = renderer.reference();
-  MapSettings s;
-  s.corners = rs.corners;
+  ObliqueTray tray;
+  Renderer& renderer = tray.renderer;
+  const cv::Mat& reference = tray.reference;
+  const MapSettings& s = tray.settings;
   CoverageMap fast(s, reference);
   BaselineMap slow(s, reference);
   for (int i = 0; i < 10; ++i) {
@@ -266,13 +271,9 @@ TEST(CoverageMap, TheLimitIsMaxChangePercentOfTheMap) {
 }
 
 TEST(CoverageMap, ClearForgetsCoverageButNotObstacles) {
-  const config::World world = config::paper_tray();
-  RenderSettings rs;
-  rs.corners = testing::view("oblique");
-  Renderer renderer(world, rs);
-  MapSettings s;
-  s.corners = rs.corners;
-  CoverageMap map(s, renderer.reference());
+  ObliqueTray tray;
+  Renderer& renderer = tray.renderer;
+  CoverageMap map(tray.settings, tray.reference);
   map.add_frame(renderer.frame(0.1, 0.1));
   EXPECT_GT(map.areas().covered_px, 0u);
   const auto obstacles = map.areas().obstacle_px;
