@@ -168,7 +168,6 @@ TEST(CameraFaults, TheLightGoingOffIsNoCoverageTheCameraIsDownMeanwhile) {
   std::optional<std::string> dark_message;
   bool up_after = false;
   double max_c = 0;
-  int stale_while_dark = 0;
   std::optional<json> end;
   while (!end) {
     auto e = client.next(std::chrono::seconds(30));
@@ -184,14 +183,17 @@ TEST(CameraFaults, TheLightGoingOffIsNoCoverageTheCameraIsDownMeanwhile) {
     }
     if ((*e)["method"] == "metrics" && p["run"] == id && p["C"].is_number()) {
       max_c = std::max(max_c, p["C"].get<double>());
-      if (dark_message && !up_after && p["C_stale"] == true) ++stale_while_dark;
+      // While the light is off, C is marked stale. (How many metrics fall in that second
+      // depends on the load: a camera thread that is behind catches up through the dark frames.)
+      if (dark_message && !up_after) {
+        EXPECT_EQ(p["C_stale"], true) << p.dump();
+      }
     }
     if ((*e)["method"] == "run" && p["run"] == id && p["state"] != "started") end = p;
   }
   ASSERT_TRUE(dark_message) << "no camera down event naming camera.max_change_percent";
   EXPECT_NE(dark_message->find("a light switched on or off"), std::string::npos) << *dark_message;
   EXPECT_TRUE(up_after) << "the camera was not up again when the light came back";
-  EXPECT_GE(stale_while_dark, 1);
   // Two strips of the tray, less the dark second: far from the whole floor the dark frames show.
   EXPECT_LT(max_c, video["C_true"].get<double>() + 1.0);
   const json summary = read_json(dir / ("runs/" + id + "/summary.json"));
