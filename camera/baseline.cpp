@@ -8,11 +8,12 @@
 namespace coverd::camera {
 
 BaselineMap::BaselineMap(const MapSettings& settings, const cv::Mat& reference)
-    : settings_(settings), change_limit_px_(change_limit_px(settings)) {
+    : settings_(settings) {
   if (reference.type() != CV_8UC3 || reference.empty())
     throw std::invalid_argument("the reference must be a colour (8-bit BGR) image");
   if (auto why = settings_problem(settings, reference.cols, reference.rows); !why.empty())
     throw std::invalid_argument(why);
+  change_limit_px_ = change_limit_px(settings);
   const Eigen::Matrix3d m = map_to_frame(settings.corners, settings.map_w, settings.map_h);
   to_frame_ = cv::Mat(3, 3, CV_64F);
   for (int r = 0; r < 3; ++r)

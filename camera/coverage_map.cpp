@@ -188,13 +188,15 @@ CoverageMap::Box CoverageMap::scan_rows(const Box& win, const std::uint8_t* fram
       if (covered[i] == 0) {
         covered[i] = 255;
         newly += obstacle[i] == 0;
-        newly_set_.push_back(i);
+        newly_set_.push_back(static_cast<std::uint32_t>(i));
       }
     }
     if (first >= 0) {
       found.add(first, r);
       found.add(last, r);
     }
+    // Past the limit the frame is left out whatever the rest holds.
+    if (differing_px_ + differing > change_limit_px_) break;
   }
   covered_px_ += newly;
   differing_px_ += differing;
@@ -237,17 +239,10 @@ bool CoverageMap::add_frame(const cv::Mat& frame_in) {
     return scan(win, frame);
   };
   const auto too_changed = [&] { return differing_px_ > change_limit_px_; };
-  Box found;
-  if (last_found_.empty()) {
-    found = scan_window(all);
-  } else {
-    Box win{std::max(0, last_found_.c0 - kMarginPx), std::max(0, last_found_.r0 - kMarginPx),
-            std::min(all.c1, last_found_.c1 + kMarginPx),
-            std::min(all.r1, last_found_.r1 + kMarginPx)};
-    found = scan_window(win);
-    // Grow towards every side that what was found touches, until it touches none (or the map's
-    // edge): a blob is then wholly inside. Rescanning is harmless, the OR is idempotent. The step
-    // doubles each time, so that a large blob costs a few scans of about its size, not dozens.
+  // Grow towards every side that what was found touches, until it touches none (or the map's
+  // edge): a blob is then wholly inside. Rescanning is harmless, the OR is idempotent. The step
+  // doubles each time, so that a large blob costs a few scans of about its size, not dozens.
+  const auto grow = [&](Box& win, Box& found) {
     for (int step = kMarginPx; !found.empty() && !too_changed(); step *= 2) {
       Box grown = win;
       if (found.c0 == win.c0) grown.c0 = std::max(0, win.c0 - step);
@@ -255,27 +250,50 @@ bool CoverageMap::add_frame(const cv::Mat& frame_in) {
       if (found.c1 == win.c1) grown.c1 = std::min(all.c1, win.c1 + step);
       if (found.r1 == win.r1) grown.r1 = std::min(all.r1, win.r1 + step);
       if (grown.c0 == win.c0 && grown.r0 == win.r0 && grown.c1 == win.c1 && grown.r1 == win.r1)
-        break;
+        return;
       win = grown;
       found = scan_window(win);
     }
-    // The robot left the window (a jump, or it left the view): look everywhere, this frame.
-    if (found.empty()) found = scan_window(all);
-  }
-  // The background stripe, so that a second thing in view is found within kStripes frames. (Its
-  // count may include pixels the window counted: the limit is a coarse bound, not a measure.)
+  };
+  Box win = all;
+  if (!last_found_.empty())
+    win = {std::max(0, last_found_.c0 - kMarginPx), std::max(0, last_found_.r0 - kMarginPx),
+           std::min(all.c1, last_found_.c1 + kMarginPx),
+           std::min(all.r1, last_found_.r1 + kMarginPx)};
+  Box found = scan_window(win);
+  grow(win, found);
+  // The robot left the window (a jump, or it left the view): look everywhere, this frame.
+  if (found.empty() && !too_changed()) found = scan_window(win = all);
+  // The background stripe, so that a second thing in view is found within kStripes frames: its
+  // rows outside the window. What it finds there is taken in whole, as the robot is, so that
+  // the count covers it before the frame is taken (a change the window and the stripe do not
+  // reach in this frame is neither seen nor mapped in it).
   const int rows = (settings_.map_h + kStripes - 1) / kStripes;
   const int r0 = stripe_ * rows;
   stripe_ = (stripe_ + 1) % kStripes;
-  if (!too_changed() && r0 < settings_.map_h) {
-    const Box band{0, r0, all.c1, std::min(all.r1, r0 + rows - 1)};
-    found.add(scan(band, frame));
+  const bool whole = win.c0 == all.c0 && win.r0 == all.r0 && win.c1 == all.c1 && win.r1 == all.r1;
+  if (!too_changed() && !whole && r0 < settings_.map_h) {
+    const int r1 = std::min(all.r1, r0 + rows - 1);
+    Box elsewhere;
+    const auto part = [&](int c0, int pr0, int c1, int pr1) {
+      if (c0 <= c1 && pr0 <= pr1) elsewhere.add(scan({c0, pr0, c1, pr1}, frame));
+    };
+    part(0, r0, all.c1, std::min(r1, win.r0 - 1));                   // above the window
+    part(0, std::max(r0, win.r1 + 1), all.c1, r1);                   // below it
+    const int m0 = std::max(r0, win.r0), m1 = std::min(r1, win.r1);  // beside it
+    part(0, m0, win.c0 - 1, m1);
+    part(win.c1 + 1, m0, all.c1, m1);
+    if (!elsewhere.empty() && !too_changed()) {
+      win.add(elsewhere);
+      found = scan_window(win);
+      grow(win, found);
+    }
   }
   if (too_changed()) {
     // Left out whole: what it set is unset, and the next frame starts from the last taken one's.
     std::uint8_t* covered = covered_.ptr<std::uint8_t>();
     const std::uint8_t* obstacle = obstacles_.ptr<std::uint8_t>();
-    for (const std::size_t i : newly_set_) {
+    for (const std::uint32_t i : newly_set_) {
       covered[i] = 0;
       covered_px_ -= obstacle[i] == 0;
     }

@@ -15,10 +15,12 @@
 // A frame that differs from the reference over more than max_change_percent of the map is not a
 // robot moving (a light switched off or on, a camera's auto-exposure settling after a reopen, the
 // camera knocked, a person leaning over the tray): ORed in, it would stay covered for good. Such
-// a frame is left out of the map whole, and counted. What it differs over is counted in the
-// window the frame is scanned in, which grows over a change that large; the window stops growing
-// as soon as the count passes the limit (at the default, a rejected frame examines about 28 % of
-// the map, where a taken one examines a window around the robot).
+// a frame is left out of the map whole, and counted. What it differs over is counted in what the
+// frame is scanned in: the window, which grows over a change that large, and the stripe, whose
+// finds outside the window are taken into it; the scan stops as soon as the count passes the
+// limit (at the default, a rejected frame examines about 28 % of the map, where a taken one
+// examines a window around the robot). A change that neither reaches in a frame is not seen in
+// it, nor mapped.
 //
 // Not thread-safe: one owner (the camera thread or a tool's loop).
 
@@ -129,10 +131,10 @@ class CoverageMap {
   std::size_t rejected_ = 0;
   std::size_t examined_px_ = 0;
   std::size_t change_limit_px_ = 0;
-  std::size_t differing_px_ = 0;        // this frame's: in the last window scan, and the stripe
-  std::vector<std::size_t> newly_set_;  // map pixels this frame set, to undo if it is left out
-  Box last_found_;                      // what differed in the previous frame
-  int stripe_ = 0;                      // next background stripe
+  std::size_t differing_px_ = 0;          // this frame's: in the last window scan, and the stripe
+  std::vector<std::uint32_t> newly_set_;  // map pixels this frame set, to undo if it is left out
+  Box last_found_;                        // what differed in the previous frame
+  int stripe_ = 0;                        // next background stripe
 };
 
 }  // namespace coverd::camera

@@ -256,18 +256,55 @@ TEST(CoverageMap, TheLimitIsMaxChangePercentOfTheMap) {
   s.max_change_percent = 25;
   EXPECT_EQ(change_limit_px(s), 640u * 480u / 4);
   cv::Mat under = reference.clone();
-  under(cv::Rect(0, 0, 640, 110)).setTo(cv::Scalar(0, 0, 0));  // 22.9 % of the map
+  under(cv::Rect(0, 0, 640, 119)).setTo(cv::Scalar(0, 0, 0));  // 24.8 % of the map
   cv::Mat over = reference.clone();
   over(cv::Rect(0, 0, 640, 130)).setTo(cv::Scalar(0, 0, 0));  // 27.1 %
   CoverageMap a(s, reference);
   EXPECT_TRUE(a.add_frame(under));
-  EXPECT_EQ(a.areas().covered_px, 640u * 110u);
+  EXPECT_EQ(a.areas().covered_px, 640u * 119u);
+  EXPECT_TRUE(a.add_frame(under));  // from the window now, and the stripe beside it: counted once
+  EXPECT_TRUE(a.add_frame(under));
   CoverageMap b(s, reference);
   EXPECT_FALSE(b.add_frame(over));
   EXPECT_EQ(b.areas().covered_px, 0u);
   BaselineMap c(s, reference);
   EXPECT_TRUE(c.add_frame(under));
   EXPECT_FALSE(c.add_frame(over));
+  // At 100 % every frame is taken, one that differs everywhere too, on a map of one pixel too.
+  s.max_change_percent = 100;
+  const cv::Mat black(480, 640, CV_8UC3, cv::Scalar(0, 0, 0));
+  CoverageMap lax(s, reference);
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(lax.add_frame(black)) << i;
+  EXPECT_EQ(lax.areas().covered_px, 640u * 480u);
+  s.map_w = s.map_h = 1;
+  CoverageMap one(s, reference);
+  for (int i = 0; i < 130; ++i) EXPECT_TRUE(one.add_frame(black)) << i;
+}
+
+// A large change far from the robot (a person leaning over the far side of the tray): whether
+// the window or the stripe meets it, none of it is ever ORed in.
+TEST(CoverageMap, ALargeChangeFarFromTheRobotIsNeverMapped) {
+  ObliqueTray tray;
+  CoverageMap map(tray.settings, tray.reference);
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(map.add_frame(tray.renderer.frame(0.1 + 0.01 * i, 0.1)));
+  // The map's top third (the tray's far side in this view) lit white, for a whole stripe cycle.
+  const int h = tray.settings.map_h;
+  const auto table = sample_table(tray.settings, tray.reference.cols, tray.reference.rows);
+  cv::Mat frame;
+  std::size_t taken = 0;
+  for (int i = 0; i < 130; ++i) {
+    tray.renderer.frame(0.15, 0.1, frame);
+    // In frame space: everything the map's top third samples.
+    for (int r = 0; r < h / 3; ++r)
+      for (int c = 0; c < tray.settings.map_w; ++c) {
+        const auto at = table[static_cast<std::size_t>(r) * tray.settings.map_w + c];
+        frame.at<cv::Vec3b>(at / frame.cols, at % frame.cols) = cv::Vec3b(255, 255, 255);
+      }
+    taken += map.add_frame(frame);
+  }
+  EXPECT_GT(map.rejected_frames(), 0u);
+  EXPECT_GT(taken, 0u) << "the frames whose window and stripe do not meet the change";
+  EXPECT_EQ(cv::countNonZero(map.covered()(cv::Rect(0, 0, tray.settings.map_w, h / 3))), 0);
 }
 
 TEST(CoverageMap, ClearForgetsCoverageButNotObstacles) {
