@@ -363,6 +363,9 @@ void CameraFeed::execute(Command& c) {
     }
     case Op::end_run: {
       run_active_ = false;
+      // Outside runs no frame is mapped, so none is unmappable: a camera still read between
+      // runs is up when it delivers.
+      unmappable_.clear();
       mapped_until_s_.store(-1.0);
       std::string why;
       if (!map_) {
@@ -460,9 +463,10 @@ void CameraFeed::thread_main() {
               unmappable_.clear();
               set_link(true, describe_source());
             }
-          } else if (unmappable_.empty()) {
+          } else {
             // Down until a frame is taken again: C stays what it was (C_stale), and the time
-            // counts in camera_down_s.
+            // counts in camera_down_s. Said at every such frame (set_link drops repeats): a
+            // source reopened meanwhile has put the link up.
             unmappable_ = too_changed_message();
             set_link(false, unmappable_);
           }
