@@ -36,6 +36,15 @@ install(CODE "
          FILES \"\${_coverd_tmp}/\${_unit}\")
     file(REMOVE_RECURSE \"\${_coverd_tmp}\")
   endforeach()
+  # The tmpfiles.d entry names the configuration too (its mode).
+  file(READ \"${CMAKE_CURRENT_SOURCE_DIR}/coverd.tmpfiles\" _text)
+  string(REPLACE \"/etc/coverd/coverd.json\" \"\${_coverd_etc}/coverd.json\" _text \"\${_text}\")
+  string(RANDOM LENGTH 8 _coverd_tag)
+  set(_coverd_tmp \"/tmp/coverd-units-\${_coverd_tag}\")
+  file(WRITE \"\${_coverd_tmp}/coverd.conf\" \"\${_text}\")
+  file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/lib/tmpfiles.d\" TYPE FILE
+       FILES \"\${_coverd_tmp}/coverd.conf\")
+  file(REMOVE_RECURSE \"\${_coverd_tmp}\")
   # The configuration is the lab's once installed: an update leaves it (the example is in the
   # docs' examples, to compare with).
   if(EXISTS \"\$ENV{DESTDIR}\${_coverd_etc}/coverd.json\")
@@ -46,6 +55,5 @@ install(CODE "
   endif()
 ")
 install(FILES coverd.sysusers DESTINATION lib/sysusers.d RENAME coverd.conf)
-install(FILES coverd.tmpfiles DESTINATION lib/tmpfiles.d RENAME coverd.conf)
 install(FILES coverd.modules DESTINATION lib/modules-load.d RENAME coverd.conf)
 install(FILES coverd.json coverd-http.conf DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)

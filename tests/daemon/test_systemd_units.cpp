@@ -104,6 +104,8 @@ TEST(SystemdUnits, TmpfilesMakeTheRecordsAndHideTheConfiguration) {
   const std::string sysusers = "/usr/bin/systemd-sysusers", tmpfiles = "/usr/bin/systemd-tmpfiles";
   if (::access(sysusers.c_str(), X_OK) != 0 || ::access(tmpfiles.c_str(), X_OK) != 0)
     GTEST_SKIP() << "systemd-sysusers or systemd-tmpfiles is absent";
+  // Its chown to coverd needs root, even in a tree of its own.
+  if (::geteuid() != 0) GTEST_SKIP() << "systemd-tmpfiles --create chowns: root only";
   const fs::path root =
       fs::temp_directory_path() / ("coverd-tmpfiles-" + std::to_string(::getpid()));
   fs::remove_all(root);
@@ -147,6 +149,11 @@ TEST(SystemdUnits, AnInstallNamesItsOwnPlaces) {
       unit.str().find("Documentation=file:" + (prefix / "share/doc/coverd/README.md").string()),
       std::string::npos);
   EXPECT_TRUE(fs::is_regular_file(prefix / "lib/systemd/system/coverd.socket"));
+  std::ifstream tmpfiles_in(prefix / "lib/tmpfiles.d/coverd.conf");
+  std::stringstream tmpfiles;
+  tmpfiles << tmpfiles_in.rdbuf();
+  EXPECT_NE(tmpfiles.str().find("z " + config + " 0640 root coverd"), std::string::npos)
+      << tmpfiles.str();
   EXPECT_TRUE(fs::is_regular_file(prefix / "lib/modules-load.d/coverd.conf"));
   EXPECT_TRUE(fs::is_regular_file(prefix / "lib/sysusers.d/coverd.conf"));
   EXPECT_EQ(run({COVERD_BINARY_DIR "/coverd", "daemon", "--check-config", config}).code, 0);
