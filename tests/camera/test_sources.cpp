@@ -49,24 +49,24 @@ TEST(V4l2Source, AMissingDeviceIsReportedQuicklyAndRetried) {
   EXPECT_TRUE(frame.empty());
 }
 
-TEST(V4l2Source, AFileThatIsNoCameraIsReported) {
+// The first read of a V4L2 source on `device`.
+ReadResult first_read(const std::string& device) {
   V4l2Settings s;
-  s.device = "/dev/null";
+  s.device = device;
   s.read_timeout_ms = 3000;
   V4l2Source source(s);
   cv::Mat frame;
-  const ReadResult r = source.read(frame);
+  return source.read(frame);
+}
+
+TEST(V4l2Source, AFileThatIsNoCameraIsReported) {
+  const ReadResult r = first_read("/dev/null");
   EXPECT_EQ(r.status, ReadStatus::unavailable);
   EXPECT_NE(r.message.find("/dev/null is no V4L2 device"), std::string::npos) << r.message;
 }
 
 TEST(V4l2Source, APathThatIsNoDeviceIsNamedAsSuch) {
-  V4l2Settings s;
-  s.device = COVERD_SOURCE_DIR "/README.md";
-  s.read_timeout_ms = 3000;
-  V4l2Source source(s);
-  cv::Mat frame;
-  const ReadResult r = source.read(frame);
+  const ReadResult r = first_read(COVERD_SOURCE_DIR "/README.md");
   EXPECT_EQ(r.status, ReadStatus::unavailable);
   EXPECT_NE(r.message.find("README.md is not a device"), std::string::npos) << r.message;
 }
